@@ -1,0 +1,1 @@
+"""Fisheye driving simulator: roads, vehicles, road users, dynamics, scenarios and the renderer."""
