@@ -40,6 +40,9 @@ DEFAULT_CALIB_PATH = DATA_DIR / "default_calib_results.txt"
 DEFAULT_CAMERA_PATH = DATA_DIR / "default_camera.yaml"
 
 SENSOR_WIDTH, SENSOR_HEIGHT = 1920, 1080
+#: (width, height) of the frames the simulator renders and the network reads by default: the
+#: sensor resized exactly (see OcamCamera.resized); both divisible by 32 for the backbone.
+DEFAULT_IMAGE_SIZE = (384, 224)
 TARGET_HFOV_DEG = 216.0
 LENS_CIRCLE_INCIDENCE_DEG = 109.0
 _K3 = -0.04

@@ -1,0 +1,1 @@
+"""Agents: one interface (``reset``, ``step(observation) -> Command``) for every driver."""

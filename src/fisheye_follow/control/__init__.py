@@ -1,0 +1,1 @@
+"""Controllers: from a path or waypoints to steering and acceleration commands."""

@@ -1,0 +1,50 @@
+import math
+
+import numpy as np
+
+from fisheye_follow.control.longitudinal import gap_policy_accel, jerk_limited
+from fisheye_follow.control.pure_pursuit import pure_pursuit_steer, target_on_path
+from fisheye_follow.protocol import FOLLOWING_POLICY
+
+
+def test_pure_pursuit_reproduces_a_circle():
+    r, wheelbase = 12.0, 2.65
+    a = np.linspace(0, 1.2, 300)
+    path = np.stack([r * np.sin(a), r - r * np.cos(a)], 1)  # left circle through the rear axle
+    target = target_on_path(path, 5.0)
+    assert abs(np.hypot(*target) - 5.0) < 1e-4
+    steer = pure_pursuit_steer(target, wheelbase)
+    assert abs(steer - math.atan(wheelbase / r)) < 1e-4
+
+
+def test_target_on_path_edge_cases():
+    assert target_on_path(np.zeros((0, 2)), 3.0) is None
+    short = np.array([[0.5, 0.0], [1.0, 0.0]])
+    np.testing.assert_allclose(target_on_path(short, 3.0), [1.0, 0.0])
+    # points behind the closest one are ignored
+    path = np.array([[-5.0, 0.0], [-1.0, 0.0], [0.0, 0.0], [4.0, 1.0]])
+    assert target_on_path(path, 3.0)[0] > 0
+
+
+def test_gap_law_signs_and_safety_brake():
+    v = 5.0
+    d = FOLLOWING_POLICY.desired_gap_m(v)
+    a, safety = gap_policy_accel(d, v, v, 0.0)
+    assert abs(a) < 1e-9 and not safety
+    assert gap_policy_accel(d + 2, v, v, 0.0)[0] > 0
+    assert gap_policy_accel(d - 2, v, v, 0.0)[0] < 0
+    # the lead slams on the brakes at the desired gap: the comfortable maximum is enough
+    a, safety = gap_policy_accel(d, v, v, -6.0)
+    assert not safety and a == -3.0
+    # ... but 2 m closer it is not: a safety brake beyond the comfortable deceleration
+    a, safety = gap_policy_accel(d - 2, v, v, -6.0)
+    assert safety and a < -3.0
+    # standing behind a stopped lead: hold the brake, do not creep
+    a, _ = gap_policy_accel(4.5, 0.0, 0.0, 0.0)
+    assert a < 0
+
+
+def test_jerk_limit():
+    assert jerk_limited(0.0, 3.0, 0.05, 2.0) == 0.1
+    assert jerk_limited(0.0, -3.0, 0.05, 2.0) == -0.1
+    assert jerk_limited(1.0, 1.05, 0.05, 2.0) == 1.05
