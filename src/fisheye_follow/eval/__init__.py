@@ -1,0 +1,1 @@
+"""Closed-loop evaluation: metrics of EVALUATION.md, benchmark runs, tables and reports."""
