@@ -45,6 +45,65 @@ def _cmd_camera(args) -> int:
     return 0
 
 
+def _cmd_render(args) -> int:
+    from .viz.scenario_preview import render_scenario
+
+    summary = render_scenario(args.scenario, args.seed, args.out, strip_frames=args.strip_frames,
+                              video_s=args.video_s, duration_s=args.duration_s,
+                              image_size=tuple(args.size) if args.size else _default_size())
+    print(f"{summary['scenario']} seed {summary['seed']}: {summary['steps']} steps, {summary['t_s']:.1f} s, "
+          f"collision: {summary['collision']}")
+    for k, v in summary["files"].items():
+        print(f"{k:8s}: {v}")
+    return 0
+
+
+def _default_size():
+    from .camera.default import DEFAULT_IMAGE_SIZE
+
+    return DEFAULT_IMAGE_SIZE
+
+
+def _cmd_generate(args) -> int:
+    from .data.generate import GenerateConfig, generate_dataset
+
+    try:
+        i, n = (int(x) for x in args.shard.split("/"))
+    except ValueError:
+        raise FisheyeFollowError(f"--shard must look like I/N (e.g. 0/4), got {args.shard!r}") from None
+    cfg = GenerateConfig(frames=args.frames, frames_per_episode=args.frames_per_episode, seed=args.seed,
+                         image_size=tuple(args.size) if args.size else _default_size())
+    summary = generate_dataset(args.out, cfg, workers=args.workers, shard=(i, n))
+    print(f"generated {summary['episodes_generated']} episodes ({summary['frames_generated']} frames) in "
+          f"{summary['wall_s']:.0f} s = {summary['frames_per_s']:.1f} frames/s; "
+          f"{summary['episodes_done_before']} were already done; {summary['episodes_total']} episodes in {args.out}")
+    return 0
+
+
+def _cmd_dataset(args) -> int:
+    if args.action == "check":
+        from .data.check import check_dataset
+
+        report = check_dataset(args.dir)
+        print(report.format() if hasattr(report, "format") else report)
+        return 0 if report.ok else 1
+    from .data.show import dataset_summary, write_sample_sheet
+
+    summary = dataset_summary(args.dir)
+    import json
+
+    print(json.dumps(summary, indent=2, default=str))
+    out = write_sample_sheet(args.dir, args.out)
+    print(f"sample sheet: {out}")
+    return 0
+
+
+def _cmd_demo(args) -> int:
+    from .viz.demo import run_demo
+
+    return run_demo(args.out)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="fisheye-follow", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -57,6 +116,36 @@ def build_parser() -> argparse.ArgumentParser:
                    help="mount in metres and degrees (default: the shipped mount)")
     p.add_argument("--out", type=Path, default=Path("out/camera_ground_grid.png"), help="picture to write")
     p.set_defaults(func=_cmd_camera)
+
+    p = sub.add_parser("render", help="drive a scenario with the expert; write frames, depth, mask, top-down map, video")
+    p.add_argument("--scenario", required=True, help="a scenario name of the suite (see docs/scenarios.md)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--strip-frames", type=int, default=6)
+    p.add_argument("--video-s", type=float, default=20.0, help="seconds of video from the start")
+    p.add_argument("--duration-s", type=float, default=None, help="stop after this many seconds")
+    p.add_argument("--size", type=int, nargs=2, metavar=("W", "H"), default=None, help="image size")
+    p.set_defaults(func=_cmd_render)
+
+    p = sub.add_parser("generate", help="generate the behaviour-cloning dataset (resumable, shardable)")
+    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--frames", type=int, default=30_000, help="frames in the whole dataset (all shards)")
+    p.add_argument("--frames-per-episode", type=int, default=150)
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--shard", default="0/1", help="I/N: generate the episodes i with i %% N == I")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--size", type=int, nargs=2, metavar=("W", "H"), default=None, help="image size")
+    p.set_defaults(func=_cmd_generate)
+
+    p = sub.add_parser("dataset", help="check a dataset, or show its statistics and sample frames")
+    p.add_argument("action", choices=["check", "show"])
+    p.add_argument("dir", type=Path)
+    p.add_argument("--out", type=Path, default=Path("out/dataset_samples.png"), help="picture (show)")
+    p.set_defaults(func=_cmd_dataset)
+
+    p = sub.add_parser("demo", help="the main job: closed-loop following in the simulator, with a report")
+    p.add_argument("--out", type=Path, default=Path("out/demo"))
+    p.set_defaults(func=_cmd_demo)
     return parser
 
 

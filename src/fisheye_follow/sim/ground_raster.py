@@ -97,14 +97,19 @@ class GroundRaster:
 
     # ------------------------------------------------------------------ textures
     def _make_noise(self, n: int) -> np.ndarray:
-        """(n, n) float32 noise: fine grain plus low-frequency blotches, zero mean, unit-ish range."""
+        """(n, n) float32 noise, periodic with the tile size so that neighbouring tiles join without a
+        seam: fine grain plus a 1/f spectrum of blotches (random phases), about unit standard deviation."""
         rng = np.random.default_rng(self.seed + 7919)
-        fine = rng.standard_normal((n, n)).astype(np.float32)
-        coarse = cv2.resize(rng.standard_normal((n // 32, n // 32)).astype(np.float32), (n, n),
-                            interpolation=cv2.INTER_CUBIC)
-        mid = cv2.resize(rng.standard_normal((n // 8, n // 8)).astype(np.float32), (n, n),
-                         interpolation=cv2.INTER_LINEAR)
-        return 0.45 * fine + 0.35 * mid + 0.6 * coarse
+        fy = np.fft.fftfreq(n)[:, None]
+        fx = np.fft.rfftfreq(n)[None, :]
+        f = np.sqrt(fx * fx + fy * fy) * n  # cycles per tile
+        amp = 1.0 / np.maximum(f, 1.0) ** 1.2
+        amp[f > n / 12] = 0.0  # only blotches larger than ~12 texels here; the grain is added below
+        spec = amp * np.exp(2j * np.pi * rng.random(amp.shape))
+        blotch = np.fft.irfft2(spec, s=(n, n))
+        blotch /= blotch.std() + 1e-12
+        fine = rng.standard_normal((n, n))
+        return (0.5 * fine + 0.8 * blotch).astype(np.float32)
 
     def _rasterise_tile(self, tx: int, ty: int) -> np.ndarray:
         """Level-0 tile (T, T, 3) uint8 for tile index (tx, ty)."""
@@ -131,9 +136,8 @@ class GroundRaster:
             thickness = max(1, int(round(width / res)))
             cv2.polylines(materials, [to_px(pts)], False, int(mat), thickness, lineType=cv2.LINE_8, shift=shift)
 
-        # colour by material, modulated by noise that is continuous across tiles (world-anchored roll)
-        rng = np.random.default_rng((self.seed * 1_000_003 + tx * 7_919 + ty * 104_729) & 0x7FFFFFFF)
-        noise = np.roll(self._noise, (int(rng.integers(n)), int(rng.integers(n))), axis=(0, 1))
+        # colour by material, modulated by the tile-periodic noise (continuous across tile borders)
+        noise = self._noise
         rgb = np.empty((n, n, 3), np.float32)
         for mat, (colour, amp) in MATERIAL_RGB.items():
             sel = materials == int(mat)

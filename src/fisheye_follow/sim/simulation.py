@@ -94,7 +94,8 @@ class Simulation:
         self.lighting, gain = lighting_for(cond)
         self.night = getattr(cond, "time_of_day", "day") in ("dusk", "night")
         self.sensor = SensorConditions(rain=float(getattr(cond, "rain", 0.0)),
-                                       noise_sigma=float(getattr(cond, "noise_sigma", 2.0)),
+                                       # the scenario gives it as a fraction of full scale
+                                       noise_sigma=255.0 * float(getattr(cond, "noise_sigma", 0.01)),
                                        exposure_jitter=float(getattr(cond, "exposure_jitter", 0.05)),
                                        vibration_deg=float(getattr(cond, "vibration_deg", 0.3)), gain=gain)
         self.renderer = None

@@ -1,0 +1,1 @@
+"""Pictures and videos: depth colour maps, mask overlays, waypoints in the fisheye image, strips."""
