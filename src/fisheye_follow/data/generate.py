@@ -1,0 +1,218 @@
+"""Dataset generation: the expert drives random scenarios; every recorded frame becomes a sample.
+
+Episodes are independent and fully determined by ``(base seed, episode id)``: the scenario is
+``random_scenario(episode_seed)`` and everything in it is seeded from that. So a dataset can be
+generated in shards on many machines (``--shard I/N`` takes the ids ``i`` with ``i % N == I``) and
+resumed after a kill: finished episodes are files under their final name (written atomically) and
+are skipped; leftover temporary files are removed.
+
+DART-style noise: the executed command is the expert's plus a perturbation (an Ornstein-Uhlenbeck
+process on steering and acceleration with occasional stronger bursts), while the recorded label is
+always the clean expert plan from the state actually reached — so the data shows recoveries. The
+noise is switched off whenever the expert brakes for safety or the gap is short.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing as mp
+import os
+import time
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from .. import __version__
+from ..agents.expert import ExpertAgent
+from ..camera.calib_file import format_calib_results
+from ..camera.default import DEFAULT_IMAGE_SIZE
+from ..protocol import ACTUATOR_LIMITS, DT_S
+from ..sim.odometry import relative_pose
+from ..sim.renderer import LEAD_INSTANCE_ID
+from ..sim.scenario import build_world, random_scenario
+from ..sim.simulation import SimConfig, Simulation
+from ..sim.vehicle_dynamics import Command
+from .episode_store import clean_partial, episode_exists, list_episodes, split_for, write_episode, write_manifest
+from .schema import EpisodeRecord
+
+
+@dataclass(frozen=True)
+class GenerateConfig:
+    frames: int = 30_000  # frames in the whole dataset (all shards)
+    frames_per_episode: int = 150  # recorded frames per episode (fewer if the scenario ends)
+    record_every: int = 2  # record one of every k control steps (20 Hz / 2 = 10 Hz)
+    warmup_s: float = 1.0  # driven before the first recorded frame
+    image_size: tuple[int, int] = DEFAULT_IMAGE_SIZE
+    seed: int = 0
+    steer_noise_rad: float = 0.03  # OU std of the steering perturbation
+    accel_noise_mps2: float = 0.35  # OU std of the acceleration perturbation
+    noise_tau_s: float = 1.0  # OU correlation time
+    burst_probability: float = 0.01  # per step: start a 1 s burst of three times the noise
+    test_fraction: float = 0.1333  # 4,000 of 30,000 in the paper
+
+    @property
+    def episodes(self) -> int:
+        return int(math.ceil(self.frames / self.frames_per_episode))
+
+
+def episode_seed(base_seed: int, episode_id: int) -> int:
+    return (int(base_seed) * 1_000_003 + int(episode_id) * 7_919 + 12_345) % (2**31 - 1)
+
+
+def camera_dict(rig) -> dict:
+    m = rig.mount
+    return {"calib_results_txt": format_calib_results(rig.camera),
+            "max_incidence_deg": math.degrees(rig.camera.max_incidence_rad),
+            "mount": {"x_m": m.x_m, "y_m": m.y_m, "z_m": m.z_m, "roll_deg": math.degrees(m.roll_rad),
+                      "pitch_deg": math.degrees(m.pitch_rad), "yaw_deg": math.degrees(m.yaw_rad)},
+            "image_size": [rig.camera.width, rig.camera.height]}
+
+
+class _Perturbation:
+    """OU noise on (accel, steer) with bursts; seeded."""
+
+    def __init__(self, cfg: GenerateConfig, rng: np.random.Generator):
+        self.cfg, self.rng = cfg, rng
+        self.state = np.zeros(2)
+        self.burst_left = 0
+
+    def sample(self) -> np.ndarray:
+        c = self.cfg
+        if self.burst_left == 0 and self.rng.random() < c.burst_probability:
+            self.burst_left = int(1.0 / DT_S)
+        scale = 3.0 if self.burst_left > 0 else 1.0
+        self.burst_left = max(0, self.burst_left - 1)
+        a = math.exp(-DT_S / c.noise_tau_s)
+        sigma = np.array([c.accel_noise_mps2, c.steer_noise_rad]) * scale
+        self.state = a * self.state + math.sqrt(1 - a * a) * sigma * self.rng.standard_normal(2)
+        return self.state
+
+
+def generate_episode(cfg: GenerateConfig, episode_id: int) -> EpisodeRecord:
+    """Drive one random scenario with the (perturbed) expert and record it."""
+    seed = episode_seed(cfg.seed, episode_id)
+    spec = random_scenario(seed)
+    world = build_world(spec, seed)
+    sim = Simulation(world, config=SimConfig(image_size=tuple(cfg.image_size), render_every=cfg.record_every))
+    expert = ExpertAgent()
+    noise = _Perturbation(cfg, np.random.default_rng(seed + 99))
+    obs = sim.reset()
+    warmup = int(round(cfg.warmup_s / DT_S))
+    rows: dict[str, list] = {k: [] for k in (
+        "rgb", "depth_m", "instance_id", "cls", "t_s", "ego_pose_world", "ego_speed_mps", "ego_accel_mps2",
+        "ego_steer_rad", "odom_pose", "odom_speed_mps", "odom_yaw_rate_radps", "lead_pose_world", "lead_pose_ego",
+        "lead_speed_mps", "lead_accel_mps2", "waypoints_ego", "command_expert", "command_executed", "gap_m",
+        "e_long_m", "e_lat_m", "camera_jitter_rad", "lead_visible_px")}
+    info = sim.last_info
+    while len(rows["t_s"]) < cfg.frames_per_episode and not sim.done:
+        cmd = expert.step(obs)
+        quiet = expert.last_safety_brake or info.gap_m < 3.0 or sim.steps < warmup
+        delta = np.zeros(2) if quiet else noise.sample()
+        executed = Command(
+            accel_mps2=float(np.clip(cmd.accel_mps2 + delta[0], ACTUATOR_LIMITS.accel_min_mps2,
+                                     ACTUATOR_LIMITS.accel_max_mps2)),
+            steer_rad=float(np.clip(cmd.steer_rad + delta[1], -ACTUATOR_LIMITS.steer_max_rad,
+                                    ACTUATOR_LIMITS.steer_max_rad)))
+        if sim.steps >= warmup and sim.steps % cfg.record_every == 0:
+            _record(rows, sim, info, expert, obs, cmd, executed)
+        obs, info, _ = sim.step(executed)
+    if sim.collision is not None:
+        raise RuntimeError(f"episode {episode_id} ({spec.name}, seed {seed}): the expert collided with "
+                           f"{sim.collision} at t={sim.t:.2f} s")
+    arrays = {k: np.asarray(v) for k, v in rows.items()}
+    return EpisodeRecord(
+        episode_id=int(episode_id), scenario=spec.name, seed=seed, split=split_for(episode_id, cfg.test_fraction),
+        tags=list(getattr(spec, "tags", [])), conditions=_jsonable(getattr(world, "conditions", {})),
+        spec=spec.to_dict(), camera=camera_dict(sim.rig), dt_s=cfg.record_every * DT_S,
+        generator_version=__version__, **arrays)
+
+
+def _jsonable(obj):
+    if hasattr(obj, "__dataclass_fields__"):
+        return asdict(obj)
+    return dict(obj) if isinstance(obj, dict) else {"value": str(obj)}
+
+
+def _record(rows, sim, info, expert, obs, cmd, executed) -> None:
+    f = info.frame
+    ego, lead = sim.ego, sim.lead
+    rows["rgb"].append(f.rgb)
+    rows["depth_m"].append(f.depth_m)
+    rows["instance_id"].append(f.instance_id)
+    rows["cls"].append(f.cls)
+    rows["t_s"].append(sim.t)
+    rows["ego_pose_world"].append(ego.pose)
+    rows["ego_speed_mps"].append(ego.v_mps)
+    rows["ego_accel_mps2"].append(ego.accel_mps2)
+    rows["ego_steer_rad"].append(ego.steer_rad)
+    rows["odom_pose"].append(obs.odometry.pose_odom)
+    rows["odom_speed_mps"].append(obs.odometry.speed_mps)
+    rows["odom_yaw_rate_radps"].append(obs.odometry.yaw_rate_radps)
+    rows["lead_pose_world"].append(lead.pose)
+    rows["lead_pose_ego"].append(relative_pose(ego.pose, lead.pose))
+    rows["lead_speed_mps"].append(lead.v_mps)
+    rows["lead_accel_mps2"].append(lead.accel_mps2)
+    rows["waypoints_ego"].append(expert.plan(obs.privileged))
+    rows["command_expert"].append((cmd.accel_mps2, cmd.steer_rad))
+    rows["command_executed"].append((executed.accel_mps2, executed.steer_rad))
+    rows["gap_m"].append(info.gap_m)
+    rows["e_long_m"].append(info.e_long_m)
+    rows["e_lat_m"].append(info.e_lat_m)
+    rows["camera_jitter_rad"].append(info.jitter_rad)
+    rows["lead_visible_px"].append(int((f.instance_id == LEAD_INSTANCE_ID).sum()))
+
+
+# ---------------------------------------------------------------------------------------------
+# the job: many episodes, workers, shards, resume
+# ---------------------------------------------------------------------------------------------
+def _worker(args) -> tuple[int, int, float]:
+    cfg, root, episode_id = args
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    t0 = time.perf_counter()
+    record = generate_episode(cfg, episode_id)
+    write_episode(root, record)
+    return episode_id, len(record.t_s), time.perf_counter() - t0
+
+
+def shard_ids(cfg: GenerateConfig, shard: tuple[int, int]) -> list[int]:
+    index, count = shard
+    if not 0 <= index < count:
+        raise ValueError(f"shard {index}/{count}: need 0 <= I < N")
+    return [i for i in range(cfg.episodes) if i % count == index]
+
+
+def generate_dataset(root, cfg: GenerateConfig, workers: int = 2, shard: tuple[int, int] = (0, 1),
+                     progress: bool = True) -> dict:
+    """Generate (or finish) the episodes of this shard under ``root``; returns a summary."""
+    from tqdm import tqdm
+
+    os.makedirs(root, exist_ok=True)
+    removed = clean_partial(root)
+    ids = shard_ids(cfg, shard)
+    todo = [i for i in ids if not episode_exists(root, i)]
+    done_before = len(ids) - len(todo)
+    bar = tqdm(total=len(ids) * cfg.frames_per_episode, initial=done_before * cfg.frames_per_episode,
+               unit="frame", disable=not progress, desc=f"generate shard {shard[0]}/{shard[1]}")
+    t0 = time.perf_counter()
+    frames = 0
+    jobs = [(cfg, str(root), i) for i in todo]
+    if workers <= 1:
+        results = map(_worker, jobs)
+        pool = None
+    else:
+        pool = mp.get_context("spawn").Pool(workers)
+        results = pool.imap_unordered(_worker, jobs)
+    try:
+        for _eid, n, _dt in results:
+            frames += n
+            bar.update(cfg.frames_per_episode)
+    finally:
+        bar.close()
+        if pool is not None:
+            pool.terminate()
+            pool.join()
+    wall = time.perf_counter() - t0
+    write_manifest(root, {"generator": asdict(cfg), "version": __version__})
+    return {"episodes_done_before": done_before, "episodes_generated": len(todo), "frames_generated": frames,
+            "wall_s": wall, "frames_per_s": frames / wall if wall > 0 else float("nan"),
+            "partial_files_removed": removed, "episodes_total": len(list_episodes(root))}

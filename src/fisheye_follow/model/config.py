@@ -1,0 +1,140 @@
+"""Model and training configuration as plain data, loaded from YAML files in ``configs/``.
+
+A config file has two sections, ``model`` and ``train``; missing keys take the defaults below;
+unknown keys are an error (a typo must not silently fall back to a default).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field, fields, is_dataclass
+from pathlib import Path
+
+import yaml
+
+from ..errors import FisheyeFollowError
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    image_size: tuple[int, int] = (256, 160)  # (W, H) the network reads; the camera model is resized exactly
+    backbone: str = "efficientnet-b0"
+    feature_stride: int = 4  # the fused feature map is H / stride x W / stride (paper: 4)
+    feature_channels: int = 64
+    depth_min_m: float = 1.0
+    depth_step_m: float = 0.5
+    depth_bins: int = 48
+    mask_threshold: float = 0.5  # tau
+    use_mask: bool = True  # False: the "no semantic mask" ablation lifts every cell
+    bev_x_m: tuple[float, float] = (-8.0, 32.0)
+    bev_y_m: tuple[float, float] = (-20.0, 20.0)
+    bev_cell_m: float = 0.5
+    bev_channels: int = 64  # after the BEV encoder's first conv
+    frame_embedding: int = 256  # encoded BEV of one frame, flattened
+    fusion_hidden: int = 256  # temporal GRU
+    planner_hidden: int = 128  # waypoint GRU (paper: 128)
+    n_waypoints: int = 10
+    n_history: int = 3  # N history frames (paper: 3)
+    sampler: str = "dynamic"  # dynamic | fixed | single
+    sampler_sigma_m: float = 1.0
+    fixed_interval_s: float = 0.5  # fixed-interval sampler and the velocity head's partner frame
+    velocity_interval_s: float = 0.5
+    perception_only: bool = False  # the multi-stage baseline's first stage: no planning head
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    steps: int = 3000
+    batch_clips: int = 2  # clips per optimiser step
+    clip_current: int = 6  # consecutive "current" frames per clip; their histories are loaded with them
+    lr: float = 1e-3
+    backbone_lr_scale: float = 1.0
+    weight_decay: float = 1e-4
+    warmup_steps: int = 100
+    grad_clip: float = 5.0
+    amp: str = "auto"  # auto | bf16 | fp16 | off
+    seed: int = 0
+    workers: int = 2
+    log_every: int = 20
+    eval_every: int = 500
+    checkpoint_every: int = 250
+    gt_mask_steps: int = 800  # lift with the ground-truth mask for the first steps (mask teacher forcing)
+    lead_position_noise_m: float = 0.2  # noise on the label lead positions fed to the sampler in training
+    lambda_w: float = 1.0
+    lambda_p: float = 0.5
+    lambda_v: float = 0.5
+    lambda_d: float = 0.5
+    lambda_s: float = 2.0
+    mask_pos_weight: float = 5.0  # BCE weight of lead cells (the lead is a small part of the image)
+
+
+@dataclass(frozen=True)
+class Config:
+    model: ModelConfig = field(default_factory=ModelConfig)
+    train: TrainConfig = field(default_factory=TrainConfig)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def _build(cls, data: dict, where: str):
+    if data is None:
+        return cls()
+    if not isinstance(data, dict):
+        raise FisheyeFollowError(f"{where}: expected a mapping, got {type(data).__name__}")
+    known = {f.name: f for f in fields(cls)}
+    unknown = sorted(set(data) - set(known))
+    if unknown:
+        raise FisheyeFollowError(f"{where}: unknown keys {unknown}; known: {sorted(known)}")
+    kwargs = {}
+    for k, v in data.items():
+        default = getattr(cls(), k)
+        if isinstance(default, tuple):
+            v = tuple(v)
+        elif isinstance(default, bool):
+            if not isinstance(v, bool):
+                raise FisheyeFollowError(f"{where}.{k}: expected true/false, got {v!r}")
+        elif isinstance(default, (int, float)) and not isinstance(v, (int, float)):
+            raise FisheyeFollowError(f"{where}.{k}: expected a number, got {v!r}")
+        elif isinstance(default, int) and not isinstance(default, bool) and isinstance(v, float) and v != int(v):
+            raise FisheyeFollowError(f"{where}.{k}: expected an integer, got {v!r}")
+        elif isinstance(default, int) and not isinstance(default, bool):
+            v = int(v)
+        kwargs[k] = v
+    return cls(**kwargs)
+
+
+def config_from_dict(data: dict, where: str = "config") -> Config:
+    data = data or {}
+    unknown = sorted(set(data) - {"model", "train"})
+    if unknown:
+        raise FisheyeFollowError(f"{where}: unknown sections {unknown}; expected 'model' and 'train'")
+    cfg = Config(model=_build(ModelConfig, data.get("model"), f"{where}:model"),
+                 train=_build(TrainConfig, data.get("train"), f"{where}:train"))
+    if cfg.model.sampler not in ("dynamic", "fixed", "single"):
+        raise FisheyeFollowError(f"{where}:model.sampler must be dynamic, fixed or single")
+    w, h = cfg.model.image_size
+    if w % 32 or h % 32:
+        raise FisheyeFollowError(f"{where}:model.image_size {w}x{h}: both must be multiples of 32")
+    return cfg
+
+
+def load_config(path: str | Path) -> Config:
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except FileNotFoundError:
+        raise FisheyeFollowError(f"{path}: config file not found") from None
+    except yaml.YAMLError as exc:
+        raise FisheyeFollowError(f"{path}: not valid YAML ({exc})") from None
+    return config_from_dict(data, str(path))
+
+
+def as_plain(obj):
+    """Dataclasses -> dicts, tuples -> lists (for YAML/JSON)."""
+    if is_dataclass(obj):
+        return {k: as_plain(v) for k, v in asdict(obj).items()}
+    if isinstance(obj, (tuple, list)):
+        return [as_plain(v) for v in obj]
+    if isinstance(obj, dict):
+        return {k: as_plain(v) for k, v in obj.items()}
+    return obj

@@ -1,0 +1,326 @@
+"""Training: ``fisheye-follow train --config FILE --data DIR --out RUN [--resume]``.
+
+One optimiser step takes ``batch_clips`` clips; every image of a clip is encoded once and shared by
+the samples that need it (current frame, history, velocity partner). AdamW with linear warm-up and
+cosine decay, gradient clipping, bf16 autocast where it helps, deterministic seeds and data order,
+TensorBoard plus plain CSV/JSON logs, atomic checkpoints, ``--resume``. Under ``torchrun`` each
+process takes its share of every step's clips and gradients are averaged by DistributedDataParallel
+(gloo on the CPU, NCCL on GPUs).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+import torch.distributed as dist
+
+from ..camera.default import default_rig
+from ..errors import FisheyeFollowError
+from .config import Config, as_plain, config_from_dict, load_config
+from .losses import follow_loss
+from .network import FollowNet
+from .train_data import ClipTrainingSet, collate_clips
+
+
+# ----------------------------------------------------------------------------------------------
+# devices, precision, seeds
+# ----------------------------------------------------------------------------------------------
+def pick_device() -> torch.device:
+    if torch.cuda.is_available():
+        local = int(os.environ.get("LOCAL_RANK", 0))
+        torch.cuda.set_device(local)
+        return torch.device("cuda", local)
+    return torch.device("cpu")
+
+
+def autocast_dtype(amp: str, device: torch.device) -> torch.dtype | None:
+    """The autocast dtype for ``amp`` in {auto, bf16, fp16, off}; auto = bf16 on CUDA with bf16
+    support, else off (on this CPU bf16 autocast measured slower: see BENCHMARKS.md)."""
+    if amp == "off":
+        return None
+    if amp == "bf16":
+        return torch.bfloat16
+    if amp == "fp16":
+        return torch.float16
+    if amp == "auto":
+        if device.type == "cuda" and torch.cuda.is_bf16_supported():
+            return torch.bfloat16
+        return None
+    raise FisheyeFollowError(f"train.amp must be auto, bf16, fp16 or off, got {amp!r}")
+
+
+def seed_everything(seed: int) -> None:
+    torch.manual_seed(seed)
+    np.random.seed(seed % (2**32))
+
+
+def build_model(cfg: Config, device: torch.device) -> FollowNet:
+    torch.manual_seed(cfg.train.seed)
+    return FollowNet(cfg.model, default_rig()).to(device)
+
+
+# ----------------------------------------------------------------------------------------------
+# one batch
+# ----------------------------------------------------------------------------------------------
+def to_device(batch: dict, device) -> dict:
+    return {k: v.to(device, non_blocking=True) for k, v in batch.items()}
+
+
+def forward_batch(net, batch: dict, cfg: Config, use_gt_mask: bool, amp_dtype=None):
+    """Encode the clip images once, gather each sample's frames, fuse, plan; return loss and outputs.
+
+    ``net`` is a :class:`FollowNet` or a DistributedDataParallel wrapping one.
+    """
+    module = net.module if hasattr(net, "module") else net
+    device = batch["images"].device
+    images = batch["images"].float() / 255.0
+    gt_mask = batch["lead_frac"] >= 0.5 if use_gt_mask else None
+    with torch.autocast(device.type, dtype=amp_dtype or torch.float32, enabled=amp_dtype is not None):
+        out, enc = net(images, gt_mask, batch["current_idx"], batch["history_idx"], batch["history_rel"],
+                       batch["velocity_idx"], batch["velocity_rel"])
+    loss, terms = follow_loss(out, enc, batch, cfg, module.cell_valid)
+    return loss, terms, out, enc
+
+
+# ----------------------------------------------------------------------------------------------
+# data order: a seeded permutation per epoch, resumable at any step
+# ----------------------------------------------------------------------------------------------
+def batch_indices(n_items: int, step: int, batch: int, seed: int, rank: int = 0, world: int = 1) -> list[int]:
+    """Dataset indices of optimiser step ``step`` for process ``rank`` of ``world``."""
+    per_step = batch * world
+    steps_per_epoch = max(1, n_items // per_step)
+    epoch, k = divmod(step, steps_per_epoch)
+    perm = np.random.default_rng(seed + 1000 * epoch).permutation(n_items)
+    start = k * per_step + rank * batch
+    return [int(perm[(start + i) % n_items]) for i in range(batch)]
+
+
+# ----------------------------------------------------------------------------------------------
+# checkpoints
+# ----------------------------------------------------------------------------------------------
+def save_checkpoint(path: Path, net, opt, sched, step: int, cfg: Config, extra: dict | None = None,
+                    weights_only_half: bool = False) -> Path:
+    module = net.module if hasattr(net, "module") else net
+    state = {k: (v.half() if weights_only_half and v.is_floating_point() else v)
+             for k, v in module.state_dict().items()}
+    payload = {"model": state, "config": as_plain(cfg), "step": step, "format": "fisheye-follow-checkpoint-1"}
+    if opt is not None:
+        payload["optimizer"] = opt.state_dict()
+        payload["scheduler"] = sched.state_dict()
+        payload["torch_rng"] = torch.get_rng_state()
+    if extra:
+        payload.update(extra)
+    tmp = path.with_name(path.name + ".tmp")
+    torch.save(payload, tmp)
+    os.replace(tmp, path)
+    return path
+
+
+def load_checkpoint(path, device="cpu") -> tuple[FollowNet, dict]:
+    """A model (eval mode) and the raw checkpoint dict."""
+    path = Path(path)
+    if not path.exists():
+        raise FisheyeFollowError(f"{path}: checkpoint not found")
+    try:
+        ckpt = torch.load(path, map_location=device, weights_only=False)
+    except Exception as exc:  # a truncated or foreign file
+        raise FisheyeFollowError(f"{path}: not a readable checkpoint ({exc.__class__.__name__}: {exc})") from None
+    if not isinstance(ckpt, dict) or ckpt.get("format") != "fisheye-follow-checkpoint-1":
+        raise FisheyeFollowError(f"{path}: not a fisheye-follow checkpoint")
+    cfg = config_from_dict(ckpt["config"], str(path))
+    net = FollowNet(cfg.model, default_rig())
+    net.load_state_dict({k: v.float() if v.is_floating_point() else v for k, v in ckpt["model"].items()})
+    return net.to(device).eval(), ckpt
+
+
+# ----------------------------------------------------------------------------------------------
+# logging
+# ----------------------------------------------------------------------------------------------
+class RunLog:
+    """metrics.csv (append), metrics.jsonl, and TensorBoard when it is installed."""
+
+    def __init__(self, out: Path, enabled: bool):
+        self.enabled = enabled
+        self.out = out
+        self.tb = None
+        if enabled:
+            try:
+                from torch.utils.tensorboard import SummaryWriter
+
+                self.tb = SummaryWriter(str(out / "tensorboard"))
+            except Exception:  # tensorboard missing: CSV and JSON still work
+                self.tb = None
+
+    def log(self, step: int, values: dict) -> None:
+        if not self.enabled:
+            return
+        row = {"step": step, **values}
+        path = self.out / "metrics.csv"
+        new = not path.exists()
+        with path.open("a", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=list(row))
+            if new:
+                w.writeheader()
+            w.writerow(row)
+        with (self.out / "metrics.jsonl").open("a") as f:
+            f.write(json.dumps(row) + "\n")
+        if self.tb is not None:
+            for k, v in values.items():
+                if isinstance(v, (int, float)) and math.isfinite(v):
+                    self.tb.add_scalar(k, v, step)
+
+    def close(self):
+        if self.tb is not None:
+            self.tb.close()
+
+
+# ----------------------------------------------------------------------------------------------
+# the loop
+# ----------------------------------------------------------------------------------------------
+def lr_at(step: int, cfg: Config) -> float:
+    t = cfg.train
+    if step < t.warmup_steps:
+        return (step + 1) / t.warmup_steps
+    p = (step - t.warmup_steps) / max(1, t.steps - t.warmup_steps)
+    return 0.05 + 0.95 * 0.5 * (1 + math.cos(math.pi * min(1.0, p)))
+
+
+def train(config_path_or_cfg, data_root, out_dir, resume: bool = False, progress: bool = True,
+          max_steps: int | None = None, eval_fn=None) -> dict:
+    """Train (or resume) a run; returns the last logged values. ``max_steps`` stops early (tests)."""
+    from tqdm import tqdm
+
+    cfg = config_path_or_cfg if isinstance(config_path_or_cfg, Config) else load_config(config_path_or_cfg)
+    distributed = "WORLD_SIZE" in os.environ and int(os.environ["WORLD_SIZE"]) > 1
+    device = pick_device()
+    if distributed:
+        dist.init_process_group("nccl" if device.type == "cuda" else "gloo")
+        rank, world = dist.get_rank(), dist.get_world_size()
+    else:
+        rank, world = 0, 1
+    out = Path(out_dir)
+    if rank == 0:
+        out.mkdir(parents=True, exist_ok=True)
+    ckpt_path = out / "checkpoint.pt"
+    if ckpt_path.exists() and not resume:
+        raise FisheyeFollowError(f"{out} already holds a run (checkpoint.pt); use --resume or another --out")
+    seed_everything(cfg.train.seed)
+    net = build_model(cfg, device)
+    data = ClipTrainingSet(data_root, cfg, "train", seed=cfg.train.seed)
+    backbone = [p for n, p in net.named_parameters() if n.startswith("backbone.")]
+    rest = [p for n, p in net.named_parameters() if not n.startswith("backbone.")]
+    opt = torch.optim.AdamW([{"params": backbone, "lr": cfg.train.lr * cfg.train.backbone_lr_scale},
+                             {"params": rest, "lr": cfg.train.lr}], weight_decay=cfg.train.weight_decay)
+    sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda s: lr_at(s, cfg))
+    step = 0
+    if resume:
+        if not ckpt_path.exists():
+            raise FisheyeFollowError(f"{ckpt_path}: nothing to resume")
+        ckpt = torch.load(ckpt_path, map_location=device, weights_only=False)
+        net.load_state_dict(ckpt["model"])
+        opt.load_state_dict(ckpt["optimizer"])
+        sched.load_state_dict(ckpt["scheduler"])
+        torch.set_rng_state(ckpt["torch_rng"])
+        step = int(ckpt["step"])
+    if rank == 0:
+        (out / "config.json").write_text(json.dumps(as_plain(cfg), indent=2))
+    runner = net
+    if distributed:
+        runner = torch.nn.parallel.DistributedDataParallel(net, find_unused_parameters=True)
+    amp_dtype = autocast_dtype(cfg.train.amp, device)
+    log = RunLog(out, rank == 0)
+    last = {}
+    total_steps = cfg.train.steps if max_steps is None else min(cfg.train.steps, step + max_steps)
+    bar = tqdm(total=cfg.train.steps, initial=step, unit="step", desc="train", disable=not progress or rank != 0)
+    pool = _Prefetcher(data, cfg, rank, world)
+    t_last = time.perf_counter()
+    try:
+        while step < total_steps:
+            net.train()
+            batch = to_device(pool.get(step), device)
+            use_gt = step < cfg.train.gt_mask_steps and cfg.model.use_mask
+            loss, terms, _, _ = forward_batch(runner, batch, cfg, use_gt, amp_dtype)
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            gnorm = torch.nn.utils.clip_grad_norm_(net.parameters(), cfg.train.grad_clip)
+            opt.step()
+            sched.step()
+            step += 1
+            bar.update(1)
+            if step % cfg.train.log_every == 0 or step == total_steps:
+                now = time.perf_counter()
+                last = {"loss": float(loss.detach()), **{f"loss_{k}": v for k, v in terms.items()},
+                        "grad_norm": float(gnorm), "lr": opt.param_groups[1]["lr"],
+                        "s_per_step": (now - t_last) / cfg.train.log_every, "images": int(batch["images"].shape[0])}
+                t_last = now
+                log.log(step, last)
+                bar.set_postfix(loss=f"{last['loss']:.3f}", w=f"{terms.get('w', 0):.2f}")
+            if rank == 0 and (step % cfg.train.checkpoint_every == 0 or step == total_steps):
+                save_checkpoint(ckpt_path, net, opt, sched, step, cfg)
+            if rank == 0 and eval_fn is not None and (step % cfg.train.eval_every == 0 or step == cfg.train.steps):
+                values = eval_fn(net, step)
+                log.log(step, {f"eval_{k}": v for k, v in values.items() if isinstance(v, (int, float))})
+    finally:
+        bar.close()
+        pool.close()
+        log.close()
+        if distributed:
+            dist.destroy_process_group()
+    # a fingerprint of the weights: equal on every rank of a distributed run
+    checksum = float(sum(p.detach().double().sum() for p in net.parameters()))
+    return {"step": step, "weights_checksum": checksum, **last}
+
+
+class _Prefetcher:
+    """Loads the next steps' clips in background workers (the loader must not be the bottleneck)."""
+
+    def __init__(self, data, cfg: Config, rank: int, world: int):
+        self.data, self.cfg, self.rank, self.world = data, cfg, rank, world
+        self.workers = cfg.train.workers
+        self.pending: dict[int, object] = {}
+        self.pool = None
+        if self.workers > 0:
+            import multiprocessing as mp
+
+            # fork: the workers inherit the dataset (episode index and vectors) without pickling it
+            self.pool = mp.get_context("fork").Pool(self.workers, initializer=_init_worker, initargs=(data,))
+
+    def _indices(self, step):
+        return batch_indices(len(self.data), step, self.cfg.train.batch_clips, self.cfg.train.seed, self.rank,
+                             self.world)
+
+    def get(self, step: int) -> dict:
+        if self.pool is None:
+            return collate_clips([self.data[i] for i in self._indices(step)])
+        for s in range(step, step + 2 * self.workers):
+            if s not in self.pending:
+                self.pending[s] = self.pool.apply_async(_load, (self._indices(s),))
+        res = self.pending.pop(step).get()
+        for s in [s for s in self.pending if s < step]:
+            self.pending.pop(s)
+        return res
+
+    def close(self):
+        if self.pool is not None:
+            self.pool.terminate()
+            self.pool.join()
+
+
+_WORKER_DATA = None
+
+
+def _init_worker(data):
+    global _WORKER_DATA
+    _WORKER_DATA = data
+    torch.set_num_threads(1)
+
+
+def _load(indices):
+    return collate_clips([_WORKER_DATA[i] for i in indices])

@@ -1,0 +1,100 @@
+"""The network: shapes, gradients, and the semantic mask really keeping non-lead features out."""
+
+from dataclasses import replace
+
+import pytest
+import torch
+
+from fisheye_follow.camera import default_rig
+from fisheye_follow.model.network import FollowNet
+
+
+@pytest.fixture
+def make(tiny_config):
+    def build(use_mask=True, perception_only=False):
+        torch.manual_seed(0)
+        m = replace(tiny_config().model, use_mask=use_mask, perception_only=perception_only)
+        return FollowNet(m, default_rig()).eval(), m
+
+    return build
+
+
+def run_all(net, images, gt_mask=None):
+    b = images.shape[0]
+    idx = torch.arange(b)
+    hist = torch.stack([idx, idx, idx], 1)
+    rel = torch.zeros(b, 3, 3)
+    return net(images, gt_mask, idx, hist, rel, idx, torch.zeros(b, 3))
+
+
+def test_shapes_and_gradients(make):
+    net, m = make()
+    net.train()
+    images = torch.rand(4, 3, 96, 128)
+    hf, wf = net.feature_size
+    gt = torch.zeros(4, hf, wf)
+    gt[:, 8:14, 12:20] = 1
+    out, enc = run_all(net, images, gt)
+    assert out["waypoints"].shape == (4, 10, 2) and out["poses"].shape == (4, 4, 3) and out["speed"].shape == (4,)
+    assert enc["bev"].shape == (4, m.feature_channels, net.grid.nx, net.grid.ny)
+    assert enc["depth_logits"].shape == (4, m.depth_bins, hf, wf) and enc["mask_logits"].shape == (4, hf, wf)
+    loss = out["waypoints"].sum() + out["poses"].sum() + out["speed"].sum() + enc["depth_logits"].mean() + \
+        enc["mask_logits"].mean()
+    loss.backward()
+    for name, p in net.named_parameters():
+        assert p.grad is not None and torch.isfinite(p.grad).all(), name
+    # the planning loss alone reaches the backbone (through the lifted lead cells) ...
+    net.zero_grad()
+    out, enc = run_all(net, images, gt)
+    out["waypoints"].sum().backward()
+    assert net.backbone.fuse[0][0].weight.grad.abs().sum() > 0
+    # ... but never the mask head: the binarised mask carries no gradient
+    assert all(p.grad is None or p.grad.abs().sum() == 0 for p in net.mask_head.parameters())
+
+
+def test_mask_removes_non_lead_features_from_the_bev(make):
+    """Change every feature outside the lead mask: the BEV and everything after it stay the same."""
+    net, _ = make()
+    images = torch.rand(2, 3, 96, 128)
+    hf, wf = net.feature_size
+    lead = torch.zeros(2, hf, wf, dtype=torch.bool)
+    lead[:, 9:13, 14:19] = True
+    real_forward = net.backbone.forward
+
+    def perturbed(x, scale):
+        f = real_forward(x)
+        noise = torch.randn_like(f) * scale
+        return torch.where(lead[:, None], f, f + noise)  # background features only
+
+    outs = []
+    for scale in (0.0, 5.0):
+        net.backbone.forward = lambda x, s=scale: perturbed(x, s)
+        with torch.no_grad():
+            out, enc = run_all(net, images, lead.float())
+        outs.append((out, enc))
+    net.backbone.forward = real_forward
+    (o1, e1), (o2, e2) = outs
+    torch.testing.assert_close(e1["bev"], e2["bev"])
+    torch.testing.assert_close(o1["fused"], o2["fused"])
+    torch.testing.assert_close(o1["waypoints"], o2["waypoints"])
+    # the unmasked ablation is sensitive to the same change
+    net_nm, _ = make(use_mask=False)
+    real = net_nm.backbone.forward
+    res = []
+    for scale in (0.0, 5.0):
+        net_nm.backbone.forward = lambda x, s=scale: torch.where(lead[:, None], real(x), real(x) + s)
+        with torch.no_grad():
+            res.append(run_all(net_nm, images)[1]["bev"])
+    assert (res[0] - res[1]).abs().max() > 1e-3
+
+
+def test_empty_mask_gives_an_empty_bev_and_perception_only_has_no_planner(make):
+    net, _ = make()
+    hf, wf = net.feature_size
+    with torch.no_grad():
+        out, enc = run_all(net, torch.rand(2, 3, 96, 128), torch.zeros(2, hf, wf))
+    assert enc["bev"].abs().sum() == 0 and torch.isfinite(out["waypoints"]).all()
+    net_p, _ = make(perception_only=True)
+    with torch.no_grad():
+        out, _ = run_all(net_p, torch.rand(2, 3, 96, 128))
+    assert "waypoints" not in out and out["poses"].shape == (2, 4, 3)

@@ -1,0 +1,92 @@
+"""Training: a tiny overfit, resume equals an uninterrupted run, open-loop metrics, clip batching."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+from fisheye_follow.errors import FisheyeFollowError
+from fisheye_follow.model.open_loop import open_loop_metrics
+from fisheye_follow.model.train import load_checkpoint, train
+from fisheye_follow.model.train_data import ClipTrainingSet, collate_clips
+
+
+def test_clip_items_share_images_between_samples(tiny_dataset, tiny_config):
+    data = ClipTrainingSet(tiny_dataset, tiny_config(), "train")
+    item = data[1]
+    m = item["current_idx"].numel()
+    n_frames_needed = m * (1 + 3 + 1)  # current + history + velocity partner, if nothing were shared
+    assert item["images"].shape[0] < n_frames_needed
+    assert item["history_idx"].shape == (m, 3) and item["lead_poses"].shape == (m, 4, 3)
+    assert int(item["history_idx"].max()) < item["images"].shape[0]
+    batch = collate_clips([data[0], data[1]])
+    assert batch["current_idx"].max() < batch["images"].shape[0]
+    # the last pose label is the current frame's lead pose in its own frame: ahead of the ego
+    assert (batch["lead_poses"][:, -1, 0] > 2.0).all()
+
+
+def test_tiny_overfit_reduces_the_loss(tiny_dataset, tiny_config, tmp_path):
+    cfg = tiny_config(steps=60, lr=3e-3)
+    torch.set_num_threads(2)
+    train(cfg, tiny_dataset, tmp_path / "run", progress=False)
+    rows = [json.loads(l) for l in (tmp_path / "run" / "metrics.jsonl").read_text().splitlines()]
+    first, last = rows[0], rows[-1]
+    assert last["step"] == 60
+    assert last["loss_w"] < 0.6 * first["loss_w"] and last["loss"] < 0.7 * first["loss"], (first, last)
+    assert (tmp_path / "run" / "metrics.csv").exists() and (tmp_path / "run" / "checkpoint.pt").exists()
+    net, ckpt = load_checkpoint(tmp_path / "run" / "checkpoint.pt")
+    assert ckpt["step"] == 60
+    data = ClipTrainingSet(tiny_dataset, cfg, "train")
+    m = open_loop_metrics(net, data, cfg, max_items=2)
+    assert {"ade_m", "fde_m", "pose_xy_m", "speed_mps"} <= set(m["all"])
+    assert m["all"]["fde_m"] >= m["all"]["ade_m"] * 0.5
+
+
+def test_resume_gives_the_same_result_as_an_uninterrupted_run(tiny_dataset, tiny_config, tmp_path):
+    cfg = tiny_config(steps=6, checkpoint_every=3, log_every=1)
+    train(cfg, tiny_dataset, tmp_path / "straight", progress=False)
+    train(cfg, tiny_dataset, tmp_path / "split", progress=False, max_steps=3)
+    with pytest.raises(FisheyeFollowError, match="--resume"):
+        train(cfg, tiny_dataset, tmp_path / "split", progress=False)
+    train(cfg, tiny_dataset, tmp_path / "split", progress=False, resume=True)
+    a = torch.load(tmp_path / "straight" / "checkpoint.pt", weights_only=False)["model"]
+    b = torch.load(tmp_path / "split" / "checkpoint.pt", weights_only=False)["model"]
+    for k in a:
+        torch.testing.assert_close(a[k], b[k], rtol=0, atol=0, msg=k)
+
+
+def test_broken_checkpoint_is_a_clear_error(tmp_path):
+    p = tmp_path / "bad.pt"
+    p.write_bytes(b"not a checkpoint")
+    with pytest.raises(FisheyeFollowError, match="not a readable checkpoint"):
+        load_checkpoint(p)
+
+
+def test_two_gloo_processes_train_in_sync(tiny_dataset, tmp_path):
+    """torchrun-style DistributedDataParallel on the CPU: both ranks end with identical weights."""
+    script = tmp_path / "ddp.py"
+    script.write_text(f"""
+import json, os, sys, torch
+sys.path.insert(0, {str(Path(__file__).parent)!r})
+from conftest import tiny_config
+from fisheye_follow.model.train import train
+torch.set_num_threads(1)
+rank = os.environ["RANK"]
+res = train(tiny_config(steps=3, log_every=1), {str(tiny_dataset)!r}, {str(tmp_path / "ddp")!r}, progress=False)
+open({str(tmp_path)!r} + "/rank" + rank + ".json", "w").write(json.dumps(res))
+""")
+    env = {**os.environ, "MASTER_ADDR": "127.0.0.1", "MASTER_PORT": "29533", "WORLD_SIZE": "2"}
+    procs = [subprocess.Popen([sys.executable, str(script)], env={**env, "RANK": str(r), "LOCAL_RANK": str(r)})
+             for r in range(2)]
+    assert [p.wait(timeout=240) for p in procs] == [0, 0]
+    r0, r1 = (json.loads((tmp_path / f"rank{r}.json").read_text()) for r in range(2))
+    assert r0["step"] == r1["step"] == 3
+    assert r0["weights_checksum"] == pytest.approx(r1["weights_checksum"], rel=1e-9, abs=1e-6)
+    # rank 0 alone writes the run's files
+    assert (tmp_path / "ddp" / "checkpoint.pt").exists() and len((tmp_path / "ddp" / "metrics.csv").read_text().splitlines()) == 4
+    # and the ranks did different work: their losses differ (each took its own clips)
+    assert r0["loss"] != r1["loss"]
