@@ -26,6 +26,7 @@ from .. import __version__
 from ..agents.expert import ExpertAgent
 from ..camera.calib_file import format_calib_results
 from ..camera.default import DEFAULT_IMAGE_SIZE
+from ..errors import FisheyeFollowError
 from ..protocol import ACTUATOR_LIMITS, DT_S
 from ..sim.odometry import relative_pose
 from ..sim.renderer import LEAD_INSTANCE_ID
@@ -88,9 +89,31 @@ class _Perturbation:
         return self.state
 
 
+MAX_ATTEMPTS = 4
+
+
 def generate_episode(cfg: GenerateConfig, episode_id: int) -> EpisodeRecord:
-    """Drive one random scenario with the (perturbed) expert and record it."""
-    seed = episode_seed(cfg.seed, episode_id)
+    """Drive one random scenario with the (perturbed) expert and record it.
+
+    A drawn scenario that cannot be built, or that the expert does not drive without collision, is
+    replaced by the next draw (``attempt`` 1, 2, ...), deterministically; after ``MAX_ATTEMPTS``
+    the episode fails with the reasons.
+    """
+    errors = []
+    for attempt in range(MAX_ATTEMPTS):
+        seed = episode_seed(cfg.seed, episode_id) + attempt * 104_729
+        try:
+            return _drive_and_record(cfg, episode_id, seed)
+        except (FisheyeFollowError, EpisodeFailed) as exc:
+            errors.append(f"attempt {attempt} (seed {seed}): {exc}")
+    raise EpisodeFailed(f"episode {episode_id}: no usable scenario in {MAX_ATTEMPTS} draws: " + "; ".join(errors))
+
+
+class EpisodeFailed(RuntimeError):
+    """An episode that could not be generated (see the message for each attempt)."""
+
+
+def _drive_and_record(cfg: GenerateConfig, episode_id: int, seed: int) -> EpisodeRecord:
     spec = random_scenario(seed)
     world = build_world(spec, seed)
     sim = Simulation(world, config=SimConfig(image_size=tuple(cfg.image_size), render_every=cfg.record_every))
@@ -117,8 +140,9 @@ def generate_episode(cfg: GenerateConfig, episode_id: int) -> EpisodeRecord:
             _record(rows, sim, info, expert, obs, cmd, executed)
         obs, info, _ = sim.step(executed)
     if sim.collision is not None:
-        raise RuntimeError(f"episode {episode_id} ({spec.name}, seed {seed}): the expert collided with "
-                           f"{sim.collision} at t={sim.t:.2f} s")
+        raise EpisodeFailed(f"{spec.name}: the expert collided with {sim.collision} at t={sim.t:.2f} s")
+    if len(rows["t_s"]) < 2:
+        raise EpisodeFailed(f"{spec.name}: the scenario ended before two frames were recorded")
     arrays = {k: np.asarray(v) for k, v in rows.items()}
     return EpisodeRecord(
         episode_id=int(episode_id), scenario=spec.name, seed=seed, split=split_for(episode_id, cfg.test_fraction),
@@ -165,13 +189,21 @@ def _record(rows, sim, info, expert, obs, cmd, executed) -> None:
 # ---------------------------------------------------------------------------------------------
 # the job: many episodes, workers, shards, resume
 # ---------------------------------------------------------------------------------------------
-def _worker(args) -> tuple[int, int, float]:
+def _worker(args) -> tuple[int, int, float, str | None]:
     cfg, root, episode_id = args
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
     t0 = time.perf_counter()
-    record = generate_episode(cfg, episode_id)
+    try:
+        record = generate_episode(cfg, episode_id)
+    except EpisodeFailed as exc:
+        return episode_id, 0, time.perf_counter() - t0, str(exc)
     write_episode(root, record)
-    return episode_id, len(record.t_s), time.perf_counter() - t0
+    return episode_id, len(record.t_s), time.perf_counter() - t0, None
+
+
+def _init_worker() -> None:
+    import torch
+
+    torch.set_num_threads(1)  # the workers are the parallelism
 
 
 def shard_ids(cfg: GenerateConfig, shard: tuple[int, int]) -> list[int]:
@@ -195,16 +227,20 @@ def generate_dataset(root, cfg: GenerateConfig, workers: int = 2, shard: tuple[i
                unit="frame", disable=not progress, desc=f"generate shard {shard[0]}/{shard[1]}")
     t0 = time.perf_counter()
     frames = 0
+    failed = []
     jobs = [(cfg, str(root), i) for i in todo]
     if workers <= 1:
         results = map(_worker, jobs)
         pool = None
     else:
-        pool = mp.get_context("spawn").Pool(workers)
+        pool = mp.get_context("spawn").Pool(workers, initializer=_init_worker)
         results = pool.imap_unordered(_worker, jobs)
     try:
-        for _eid, n, _dt in results:
+        for eid, n, _dt, error in results:
             frames += n
+            if error is not None:
+                failed.append(error)
+                bar.write(f"episode {eid} failed: {error}")
             bar.update(cfg.frames_per_episode)
     finally:
         bar.close()
@@ -215,4 +251,4 @@ def generate_dataset(root, cfg: GenerateConfig, workers: int = 2, shard: tuple[i
     write_manifest(root, {"generator": asdict(cfg), "version": __version__})
     return {"episodes_done_before": done_before, "episodes_generated": len(todo), "frames_generated": frames,
             "wall_s": wall, "frames_per_s": frames / wall if wall > 0 else float("nan"),
-            "partial_files_removed": removed, "episodes_total": len(list_episodes(root))}
+            "partial_files_removed": removed, "episodes_total": len(list_episodes(root)), "failed": failed}

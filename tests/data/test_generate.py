@@ -1,0 +1,78 @@
+"""Dataset generation: deterministic by seed, resumable after a kill, labels consistent, sharded."""
+
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+from fisheye_follow.data.check import check_dataset
+from fisheye_follow.data.episode_store import EpisodeReader, list_episodes
+from fisheye_follow.data.generate import GenerateConfig, generate_dataset, generate_episode, shard_ids
+
+SMALL = dict(frames_per_episode=12, image_size=(128, 96), seed=5)
+
+
+def test_same_seed_same_episode_bit_for_bit():
+    cfg = GenerateConfig(frames=24, **SMALL)
+    a, b = generate_episode(cfg, 1), generate_episode(cfg, 1)
+    assert a.scenario == b.scenario and a.seed == b.seed
+    for name in ("rgb", "depth_m", "instance_id", "waypoints_ego", "ego_pose_world", "command_executed"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+    c = generate_episode(cfg, 2)
+    assert c.seed != a.seed
+
+
+def test_labels_are_consistent_with_the_recorded_future():
+    cfg = GenerateConfig(frames=60, frames_per_episode=60, image_size=(128, 96), seed=1, steer_noise_rad=0.0,
+                         accel_noise_mps2=0.0, burst_probability=0.0)
+    rec = generate_episode(cfg, 0)
+    dt = rec.dt_s
+    errs = []
+    for k in range(len(rec.t_s)):
+        x, y, yaw = rec.ego_pose_world[k]
+        c, s = np.cos(yaw), np.sin(yaw)
+        for j, wp in enumerate(rec.waypoints_ego[k]):
+            future = k + int(round(0.3 * (j + 1) / dt))
+            if future >= len(rec.t_s):
+                break
+            planned = np.array([x + c * wp[0] - s * wp[1], y + s * wp[0] + c * wp[1]])
+            errs.append(np.linalg.norm(planned - rec.ego_pose_world[future, :2]))
+    assert len(errs) > 100
+    assert np.median(errs) < 0.35 and np.percentile(errs, 90) < 1.0, (np.median(errs), np.percentile(errs, 90))
+    # the lead is seen in most frames, and the mask count matches the ids
+    assert (rec.lead_visible_px > 0).mean() > 0.8
+    assert (rec.lead_visible_px == (rec.instance_id == 1).sum(axis=(1, 2))).all()
+
+
+def test_resume_after_kill_does_not_redo_or_corrupt(tmp_path):
+    root = tmp_path / "ds"
+    code = (f"from fisheye_follow.data.generate import GenerateConfig, generate_dataset\n"
+            f"generate_dataset({str(root)!r}, GenerateConfig(frames=48, **{SMALL!r}), workers=1, progress=False)\n")
+    proc = subprocess.Popen([sys.executable, "-c", code])
+    deadline = time.time() + 120
+    while time.time() < deadline and len(list_episodes(root)) < 1:
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    done = {p.name: p.stat().st_mtime_ns for p in list_episodes(root)}
+    assert 1 <= len(done) < 4
+    summary = generate_dataset(root, GenerateConfig(frames=48, **SMALL), workers=1, progress=False)
+    assert summary["episodes_done_before"] == len(done)
+    assert summary["episodes_generated"] == 4 - len(done)
+    after = {p.name: p.stat().st_mtime_ns for p in list_episodes(root)}
+    assert all(after[n] == t for n, t in done.items())  # finished episodes untouched
+    assert not list((root / "episodes").glob("*.tmp"))
+    report = check_dataset(root)
+    assert report.ok, report.format()
+    with EpisodeReader(list_episodes(root)[0]) as r:
+        assert len(r) == 12
+
+
+def test_shards_partition_the_episodes():
+    cfg = GenerateConfig(frames=100, frames_per_episode=10)
+    parts = [shard_ids(cfg, (i, 3)) for i in range(3)]
+    assert sorted(sum(parts, [])) == list(range(10)) and not set(parts[0]) & set(parts[1])
+
+
