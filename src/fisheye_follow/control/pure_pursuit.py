@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 
-def lookahead_m(v_mps: float, base_m: float = 2.5, gain_s: float = 0.55, max_m: float = 9.0) -> float:
+def lookahead_m(v_mps: float, base_m: float = 1.5, gain_s: float = 0.3, max_m: float = 9.0) -> float:
     """Speed-dependent look-ahead distance."""
     return float(min(max_m, base_m + gain_s * max(v_mps, 0.0)))
 

@@ -37,6 +37,7 @@ from .vehicle_shapes import CAR_PALETTE, CarStyle, car_primitives
 class SimConfig:
     image_size: tuple[int, int] = DEFAULT_IMAGE_SIZE  # (width, height) of the rendered frames
     render: bool = True
+    render_every: int = 1  # render one step in k (data generation records every k-th step)
     lens_effects: bool = True
     odometry_noise: OdometryNoise = OdometryNoise()
     max_render_distance_m: float = 120.0
@@ -98,6 +99,11 @@ class Simulation:
                                        noise_sigma=255.0 * float(getattr(cond, "noise_sigma", 0.01)),
                                        exposure_jitter=float(getattr(cond, "exposure_jitter", 0.05)),
                                        vibration_deg=float(getattr(cond, "vibration_deg", 0.3)), gain=gain)
+        # obstacle footprints: centres and radii once, so the per-step check is one vectorised filter
+        polys = list(world.obstacle_footprints)
+        self._obs_polys = polys
+        self._obs_centre = np.array([p.mean(axis=0) for p in polys]).reshape(-1, 2)
+        self._obs_radius = np.array([np.linalg.norm(p - c, axis=1).max() for p, c in zip(polys, self._obs_centre)])
         self.renderer = None
         if config.render:
             self.renderer = FisheyeRenderer(self.rig, GroundRaster(world.ground, seed=seed),
@@ -181,10 +187,11 @@ class Simulation:
         lead_poly = car_footprint(self.lead.x_m, self.lead.y_m, self.lead.yaw_rad, LEAD_CAR)
         if polygons_overlap(ego_poly, lead_poly):
             return "lead"
-        for k, poly in enumerate(self.world.obstacle_footprints):
-            c = poly.mean(axis=0)
-            if math.hypot(c[0] - ex, c[1] - ey) < 30.0 and polygons_overlap(ego_poly, poly):
-                return f"obstacle {k}"
+        if len(self._obs_polys):
+            near = np.hypot(self._obs_centre[:, 0] - ex, self._obs_centre[:, 1] - ey) < self._obs_radius + 4.0
+            for k in np.nonzero(near)[0]:
+                if polygons_overlap(ego_poly, self._obs_polys[k]):
+                    return f"obstacle {k}"
         for user in self.world.road_users:
             poly = user.footprint_at(self.t)
             c = poly.mean(axis=0)
@@ -209,7 +216,7 @@ class Simulation:
 
     def _render(self) -> Frame | None:
         self._last_jitter = (0.0, 0.0, 0.0)
-        if self.renderer is None:
+        if self.renderer is None or self.steps % self.cfg.render_every:
             return None
         jitter = self.lens.camera_jitter() if self.lens is not None else (0.0, 0.0, 0.0)
         self._last_jitter = jitter
