@@ -93,7 +93,9 @@ def test_resize_nearest_pooling_and_optional_targets(root):
 def test_dataloader_with_two_workers(root):
     root, _ = root
     ds = ClipDataset(root, "train", clip_len=4, stride=2)
-    loader = DataLoader(ds, batch_size=3, num_workers=2, collate_fn=clip_collate, worker_init_fn=clip_worker_init)
+    # spawn: forking a process that already runs OpenMP / numba threads can deadlock the children
+    loader = DataLoader(ds, batch_size=3, num_workers=2, collate_fn=clip_collate, worker_init_fn=clip_worker_init,
+                        multiprocessing_context="spawn")
     batches = list(loader)
     assert [b["image"].shape[0] for b in batches] == [3, 3]
     b = batches[0]

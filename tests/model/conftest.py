@@ -4,7 +4,7 @@ from fisheye_follow.data.generate import GenerateConfig, generate_dataset
 from fisheye_follow.model.config import config_from_dict
 
 TINY_MODEL = {"image_size": [128, 96], "feature_channels": 16, "bev_x_m": [-4.0, 20.0], "bev_y_m": [-12.0, 12.0],
-              "bev_cell_m": 1.0, "bev_channels": 16, "frame_embedding": 64, "fusion_hidden": 64,
+              "bev_cell_m": 1.0, "bev_channels": 8, "frame_embedding": 64, "fusion_hidden": 64,
               "planner_hidden": 32, "depth_bins": 24, "depth_step_m": 1.0}
 TINY_TRAIN = {"steps": 40, "batch_clips": 2, "clip_current": 3, "lr": 2e-3, "warmup_steps": 5, "workers": 0,
               "log_every": 5, "checkpoint_every": 1000, "eval_every": 1000, "gt_mask_steps": 1000}

@@ -36,7 +36,7 @@ def test_shapes_and_gradients(make):
     gt[:, 8:14, 12:20] = 1
     out, enc = run_all(net, images, gt)
     assert out["waypoints"].shape == (4, 10, 2) and out["poses"].shape == (4, 4, 3) and out["speed"].shape == (4,)
-    assert enc["bev"].shape == (4, m.feature_channels, net.grid.nx, net.grid.ny)
+    assert enc["bev"].shape == (4, m.bev_channels, net.grid.nx, net.grid.ny)
     assert enc["depth_logits"].shape == (4, m.depth_bins, hf, wf) and enc["mask_logits"].shape == (4, hf, wf)
     loss = out["waypoints"].sum() + out["poses"].sum() + out["speed"].sum() + enc["depth_logits"].mean() + \
         enc["mask_logits"].mean()

@@ -25,10 +25,10 @@ class ModelConfig:
     depth_bins: int = 48
     mask_threshold: float = 0.5  # tau
     use_mask: bool = True  # False: the "no semantic mask" ablation lifts every cell
-    bev_x_m: tuple[float, float] = (-8.0, 32.0)
-    bev_y_m: tuple[float, float] = (-20.0, 20.0)
+    bev_x_m: tuple[float, float] = (-6.0, 26.0)
+    bev_y_m: tuple[float, float] = (-16.0, 16.0)
     bev_cell_m: float = 0.5
-    bev_channels: int = 64  # after the BEV encoder's first conv
+    bev_channels: int = 32  # after the 1x1 reduction of the pooled BEV
     frame_embedding: int = 256  # encoded BEV of one frame, flattened
     fusion_hidden: int = 256  # temporal GRU
     planner_hidden: int = 128  # waypoint GRU (paper: 128)

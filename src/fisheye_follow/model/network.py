@@ -87,12 +87,12 @@ class MultiScaleBackbone(nn.Module):
 
 
 class BevEncoder(nn.Module):
-    """One frame's BEV (C, NX, NY) -> a flat embedding (E,)."""
+    """One frame's (reduced, warped) BEV (C', NX, NY) -> a flat embedding (E,)."""
 
-    def __init__(self, cin, mid, embedding, nx, ny):
+    def __init__(self, cin, embedding, nx, ny):
         super().__init__()
-        self.conv = nn.Sequential(conv_bn_relu(cin, mid, stride=2), conv_bn_relu(mid, mid, stride=2),
-                                  conv_bn_relu(mid, 32, stride=2))
+        self.conv = nn.Sequential(conv_bn_relu(cin, cin, stride=2), conv_bn_relu(cin, cin, stride=2),
+                                  conv_bn_relu(cin, 32, stride=2))
         with torch.no_grad():
             n = self.conv(torch.zeros(1, cin, nx, ny)).numel()
         self.fc = nn.Sequential(nn.Flatten(), nn.Linear(n, embedding), nn.ReLU(inplace=True))
@@ -126,7 +126,10 @@ class FollowNet(nn.Module):
         self.register_buffer("mean", torch.tensor(IMAGENET_MEAN).view(1, 3, 1, 1), persistent=False)
         self.register_buffer("std", torch.tensor(IMAGENET_STD).view(1, 3, 1, 1), persistent=False)
         g = self.grid
-        self.bev_encoder = BevEncoder(c, cfg.bev_channels, cfg.frame_embedding, g.nx, g.ny)
+        # a linear 1x1 channel reduction, once per image: it commutes with the (linear) warp, so the
+        # per-sample warps and encoders work on bev_channels instead of feature_channels
+        self.bev_reduce = nn.Conv2d(c, cfg.bev_channels, 1, bias=False)  # no bias: no lead, no BEV
+        self.bev_encoder = BevEncoder(cfg.bev_channels, cfg.frame_embedding, g.nx, g.ny)
         self.fusion = nn.GRUCell(cfg.frame_embedding, cfg.fusion_hidden)
         self.pose_head = mlp(cfg.fusion_hidden, 128, 3)  # lead (x, y, yaw) in the current ego frame
         self.velocity_head = mlp(2 * cfg.frame_embedding, 128, 1)  # lead speed (m/s)
@@ -137,7 +140,7 @@ class FollowNet(nn.Module):
 
     # ------------------------------------------------------------------ per frame
     def encode_frame(self, images: torch.Tensor, gt_mask: torch.Tensor | None = None) -> dict:
-        """Images ``(B, 3, H, W)`` in [0, 1] -> BEV ``(B, C, NX, NY)`` plus the per-cell heads.
+        """Images ``(B, 3, H, W)`` in [0, 1] -> BEV ``(B, C', NX, NY)`` plus the per-cell heads.
 
         ``gt_mask (B, Hf, Wf)``: lift with this mask instead of the predicted one (teacher forcing
         early in training). Returns ``bev``, ``depth_logits (B, D, Hf, Wf)``, ``mask_logits (B, Hf, Wf)``
@@ -155,7 +158,7 @@ class FollowNet(nn.Module):
             keep = (torch.sigmoid(mask_logits.detach()) >= self.cfg.mask_threshold) & self.cell_valid[None]
         masked = feats * keep[:, None].to(feats.dtype)  # S_hat (.) F, the hard mask carries no gradient
         depth_prob = depth_logits.float().softmax(1)
-        bev = masked_voxel_pool(masked.float(), depth_prob, keep, self.frustum_index, self.grid)
+        bev = self.bev_reduce(masked_voxel_pool(masked.float(), depth_prob, keep, self.frustum_index, self.grid))
         return {"bev": bev, "depth_logits": depth_logits, "mask_logits": mask_logits, "keep": keep}
 
     # ------------------------------------------------------------------ over time

@@ -40,9 +40,18 @@ def pick_device() -> torch.device:
     return torch.device("cpu")
 
 
+def cpu_has_fast_bf16() -> bool:
+    """True when the CPU has bf16 matrix units (AMX or AVX-512 BF16), where bf16 autocast pays off."""
+    try:
+        flags = open("/proc/cpuinfo").read()
+    except OSError:
+        return False
+    return "amx_bf16" in flags or "avx512_bf16" in flags
+
+
 def autocast_dtype(amp: str, device: torch.device) -> torch.dtype | None:
-    """The autocast dtype for ``amp`` in {auto, bf16, fp16, off}; auto = bf16 on CUDA with bf16
-    support, else off (on this CPU bf16 autocast measured slower: see BENCHMARKS.md)."""
+    """The autocast dtype for ``amp`` in {auto, bf16, fp16, off}. auto = bf16 on CUDA with bf16
+    support and on CPUs with AMX / AVX-512 BF16 (measured faster here: BENCHMARKS.md), else off."""
     if amp == "off":
         return None
     if amp == "bf16":
@@ -51,6 +60,8 @@ def autocast_dtype(amp: str, device: torch.device) -> torch.dtype | None:
         return torch.float16
     if amp == "auto":
         if device.type == "cuda" and torch.cuda.is_bf16_supported():
+            return torch.bfloat16
+        if device.type == "cpu" and cpu_has_fast_bf16():
             return torch.bfloat16
         return None
     raise FisheyeFollowError(f"train.amp must be auto, bf16, fp16 or off, got {amp!r}")
@@ -289,8 +300,9 @@ class _Prefetcher:
         if self.workers > 0:
             import multiprocessing as mp
 
-            # fork: the workers inherit the dataset (episode index and vectors) without pickling it
-            self.pool = mp.get_context("fork").Pool(self.workers, initializer=_init_worker, initargs=(data,))
+            # spawn, not fork: forking a process whose OpenMP threads already run can deadlock the
+            # children. The dataset (episode index and label vectors) is sent to each worker once.
+            self.pool = mp.get_context("spawn").Pool(self.workers, initializer=_init_worker, initargs=(data,))
 
     def _indices(self, step):
         return batch_indices(len(self.data), step, self.cfg.train.batch_clips, self.cfg.train.seed, self.rank,

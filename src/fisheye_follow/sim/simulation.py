@@ -193,6 +193,8 @@ class Simulation:
                 if polygons_overlap(ego_poly, self._obs_polys[k]):
                     return f"obstacle {k}"
         for user in self.world.road_users:
+            if not user.present_at(self.t):
+                continue
             poly = user.footprint_at(self.t)
             c = poly.mean(axis=0)
             if math.hypot(c[0] - ex, c[1] - ey) < 15.0 and polygons_overlap(ego_poly, poly):

@@ -1,0 +1,13 @@
+# Sized for a 2-core CPU: trains within 90 minutes on the default dataset (see BENCHMARKS.md).
+model:
+  image_size: [256, 160]
+  feature_stride: 4
+  feature_channels: 64
+  n_history: 3
+  sampler: dynamic
+train:
+  steps: 2400
+  batch_clips: 2
+  clip_current: 6
+  lr: 0.001
+  workers: 2
