@@ -142,3 +142,25 @@ class ExpertAgent:
         q = s0 + np.asarray(dists)
         pts_world = np.stack([np.interp(q, s_path, path[:, 0]), np.interp(q, s_path, path[:, 1])], axis=1)
         return inverse_transform_points(ego.pose, pts_world)
+
+
+class ExpertPlanFollower:
+    """Privileged diagnostic: the expert's planned waypoints driven by the waypoint controller the
+    network uses. Its errors are what the controller costs with a perfect plan."""
+
+    name = "expert-plan"
+    privileged = True
+
+    def __init__(self):
+        from ..control.waypoint_follower import WaypointFollower
+
+        self.expert = ExpertAgent()
+        self.follower = WaypointFollower()
+
+    def reset(self) -> None:
+        self.expert.reset()
+
+    def step(self, obs: Observation) -> Command:
+        self.expert.step(obs)  # keeps the expert's internal state (accel command, hints) current
+        plan = self.expert.plan(obs.privileged)
+        return self.follower.command(plan, obs.odometry.speed_mps, obs.odometry.yaw_rate_radps)

@@ -1,0 +1,169 @@
+"""Streaming inference: one camera frame and one odometry reading in, a plan and a command out.
+
+Each frame's image is encoded exactly once. Its BEV feature (masked, so only the lead's cells are
+non-zero) is kept *sparse* with the frame in the dynamic-sampling queue, so the history costs a
+cache look-up and a warp instead of N more backbone passes. The sampler runs on the network's own
+lead estimates, kept in the odometry frame; the estimate of the previous frame stands in for the
+current one when the sampler decides (one frame of lag, documented in :mod:`fisheye_follow.sampling`).
+
+Camera and odometry faults are caught here: a dropped frame (time jump), a repeated frame
+(same timestamp or identical image), a timestamp going backwards, a black or saturated image, NaN or
+infinite odometry. A faulty step never produces a non-finite output: it reports the fault and
+returns no plan, and the agent hands over to its safety behaviour.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import OrderedDict
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+import torch
+
+from ..sampling import make_sampler
+from ..sim.odometry import relative_pose, transform_points
+from ..model.network import FollowNet
+
+FRAME_DT_S = 0.05
+
+
+@dataclass
+class EngineOutput:
+    """What one step gives. ``waypoints`` is None when the step is faulty (see ``faults``)."""
+
+    waypoints: np.ndarray | None  # (K, 2) ego frame
+    lead_pose: np.ndarray | None  # (3,) current ego frame
+    lead_speed_mps: float | None
+    mask_cells: int  # lifted (lead) cells of this frame
+    history_ids: tuple[int, ...] = ()
+    faults: list[str] = field(default_factory=list)
+    keep: np.ndarray | None = None  # (Hf, Wf) bool, the binarised mask, for pictures
+    bev: np.ndarray | None = None  # (NX, NY) channel-summed |BEV|, for pictures
+
+
+@dataclass
+class _Cached:
+    idx: torch.Tensor  # (M,) flat BEV cells that are non-zero
+    val: torch.Tensor  # (M, C) their features (fp16)
+    odom: tuple[float, float, float]
+
+
+class StreamingEngine:
+    def __init__(self, net: FollowNet, device: str | torch.device = "cpu", amp_dtype=None,
+                 lost_after_s: float = 0.5):
+        self.net = net.eval().to(device)
+        self.device = torch.device(device)
+        self.amp_dtype = amp_dtype
+        m = net.cfg
+        self.k_velocity = max(1, int(round(m.velocity_interval_s / FRAME_DT_S)))
+        self.sampler = make_sampler(m.sampler, m.n_history, m.sampler_sigma_m,
+                                    max(1, int(round(m.fixed_interval_s / FRAME_DT_S))))
+        self.lost_after_s = lost_after_s
+        self.reset()
+
+    def reset(self) -> None:
+        self.sampler.reset()
+        self.cache: OrderedDict[int, _Cached] = OrderedDict()
+        self.frame_id = -1
+        self.last_t: float | None = None
+        self.last_image_sum: int | None = None
+        self.lead_xy_odom: np.ndarray | None = None
+        self.lead_distance = 8.0
+        self.last_good_t: float | None = None
+
+    # ------------------------------------------------------------------ checks
+    def _faults(self, image: np.ndarray, t_s: float, odom_pose) -> list[str]:
+        f = []
+        if image is None or image.ndim != 3 or image.shape[2] != 3:
+            return ["bad image"]
+        if not all(math.isfinite(float(v)) for v in odom_pose):
+            f.append("odometry not finite")
+        if not math.isfinite(t_s):
+            f.append("timestamp not finite")
+        elif self.last_t is not None:
+            dt = t_s - self.last_t
+            if dt <= 0:
+                f.append("timestamp not increasing (repeated or late frame)")
+            elif dt > 2.5 * FRAME_DT_S:
+                f.append(f"frame gap {dt:.2f} s (dropped frames)")
+        mean = float(image.mean())
+        if mean < 3.0:
+            f.append("image black")
+        elif mean > 250.0:
+            f.append("image saturated")
+        return f
+
+    # ------------------------------------------------------------------ one step
+    @torch.no_grad()
+    def step(self, image: np.ndarray, t_s: float, odom_pose) -> EngineOutput:
+        """``image (H, W, 3)`` uint8 RGB at any size (resized to the network's), ``odom_pose`` the
+        odometry pose (x, y, yaw) at the frame's time."""
+        faults = self._faults(image, t_s, odom_pose)
+        hard = [x for x in faults if not x.startswith("frame gap")]
+        if hard:
+            return EngineOutput(None, None, None, 0, faults=faults)
+        self.last_t = t_s
+        self.frame_id += 1
+        fid = self.frame_id
+        odom = tuple(float(v) for v in odom_pose)
+        net = self.net
+        w, h = net.cfg.image_size
+        img = image if image.shape[:2] == (h, w) else cv2.resize(image, (w, h), interpolation=cv2.INTER_AREA)
+        x = torch.from_numpy(np.ascontiguousarray(img)).to(self.device).permute(2, 0, 1)[None].float() / 255.0
+        with torch.autocast(self.device.type, dtype=self.amp_dtype or torch.float32,
+                            enabled=self.amp_dtype is not None):
+            enc = net.encode_frame(x)
+        bev = enc["bev"].float()[0]  # (C, NX, NY)
+        self._store(fid, bev, odom)
+        # history from the queue, on the last estimate of the lead (one frame of lag)
+        lead_xy = self.lead_xy_odom if self.lead_xy_odom is not None else np.array([odom[0] + 8.0, odom[1]])
+        hist = self.sampler.update(fid, lead_xy, self.lead_distance)
+        ids = tuple(i if i in self.cache else fid for i in hist.frame_ids)
+        vel_id = max(fid - self.k_velocity, min(self.cache))
+        vel_id = vel_id if vel_id in self.cache else fid
+        dense = lambda i: self._dense(i, bev)  # noqa: E731
+        rel = lambda i: torch.tensor([relative_pose(odom, self.cache[i].odom)], dtype=torch.float32,  # noqa: E731
+                                     device=self.device)
+        with torch.autocast(self.device.type, dtype=self.amp_dtype or torch.float32,
+                            enabled=self.amp_dtype is not None):
+            out = net.fuse_and_plan(bev[None], [dense(i) for i in ids], [rel(i) for i in ids], dense(vel_id),
+                                    rel(vel_id))
+        pose = out["poses"][0, -1].float().cpu().numpy()
+        wps = out["waypoints"][0].float().cpu().numpy() if "waypoints" in out else None
+        speed = float(out["speed"][0])
+        keep = enc["keep"][0].cpu().numpy()
+        if not (np.isfinite(pose).all() and (wps is None or np.isfinite(wps).all()) and math.isfinite(speed)):
+            return EngineOutput(None, None, None, int(keep.sum()), ids, faults + ["network output not finite"], keep)
+        self.lead_xy_odom = transform_points(odom, pose[None, :2])[0]
+        self.lead_distance = float(np.hypot(pose[0], pose[1]))
+        self._evict(ids, vel_id)
+        return EngineOutput(wps, pose, speed, int(keep.sum()), ids, faults, keep,
+                            bev.abs().sum(0).cpu().numpy())
+
+    # ------------------------------------------------------------------ the cache
+    def _store(self, fid: int, bev: torch.Tensor, odom) -> None:
+        c = bev.shape[0]
+        flat = bev.reshape(c, -1)
+        idx = torch.nonzero(flat.abs().sum(0) > 0)[:, 0]
+        self.cache[fid] = _Cached(idx, flat[:, idx].T.to(torch.float16), odom)
+
+    def _dense(self, fid: int, like: torch.Tensor) -> torch.Tensor:
+        e = self.cache[fid]
+        c = like.shape[0]
+        flat = like.new_zeros(c, like.shape[1] * like.shape[2])
+        flat[:, e.idx] = e.val.T.float()
+        return flat.view(1, c, like.shape[1], like.shape[2])
+
+    def _evict(self, used_ids, vel_id) -> None:
+        """Keep what the sampler may still return and the frames the velocity head will need."""
+        keep = {q.frame_id for q in getattr(self.sampler, "queue", [])} | set(used_ids) | {vel_id}
+        newest = self.frame_id
+        keep |= set(range(newest - self.k_velocity, newest + 1))
+        for fid in [f for f in self.cache if f not in keep]:
+            del self.cache[fid]
+
+    @property
+    def cache_bytes(self) -> int:
+        return sum(e.idx.numel() * 8 + e.val.numel() * 2 for e in self.cache.values())
