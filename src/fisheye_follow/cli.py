@@ -98,6 +98,28 @@ def _cmd_dataset(args) -> int:
     return 0
 
 
+def _cmd_train(args) -> int:
+    from .model.train import train
+
+    res = train(args.config, args.data, args.out, resume=args.resume)
+    print(f"trained to step {res['step']}: loss {res.get('loss', float('nan')):.4f}; run in {args.out}")
+    return 0
+
+
+def _cmd_evaluate(args) -> int:
+    from .eval.benchmark import SUITES, evaluate, make_agent
+
+    if args.suite not in SUITES:
+        raise FisheyeFollowError(f"unknown suite {args.suite!r}; known: {sorted(SUITES)}")
+    scenarios = args.scenarios or SUITES[args.suite]
+    make_agent(args.agent, args.checkpoint)  # fail early on a bad agent or checkpoint
+    result = evaluate(lambda: make_agent(args.agent, args.checkpoint, not args.no_supervisor), scenarios,
+                      args.seeds, args.out)
+    print((Path(args.out) / "tables.md").read_text())
+    print(f"results: {Path(args.out) / 'results.json'}")
+    return 0 if all(r["collision"] is None for r in result["runs"]) else 1
+
+
 def _cmd_demo(args) -> int:
     from .viz.demo import run_demo
 
@@ -142,6 +164,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("dir", type=Path)
     p.add_argument("--out", type=Path, default=Path("out/dataset_samples.png"), help="picture (show)")
     p.set_defaults(func=_cmd_dataset)
+
+    p = sub.add_parser("train", help="train the network (configs/*.yaml) on a generated dataset")
+    p.add_argument("--config", type=Path, required=True)
+    p.add_argument("--data", type=Path, required=True)
+    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoint")
+    p.set_defaults(func=_cmd_train)
+
+    p = sub.add_parser("evaluate", help="closed-loop benchmark of an agent on a scenario suite")
+    p.add_argument("--agent", required=True, help="expert, expert-plan, e2e, no-mask, fixed-interval, single-frame")
+    p.add_argument("--checkpoint", type=Path, default=None)
+    p.add_argument("--suite", default="paper")
+    p.add_argument("--scenarios", nargs="*", default=None, help="a subset of the suite's scenarios")
+    p.add_argument("--seeds", type=int, default=3)
+    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--no-supervisor", action="store_true", help="e2e agents without the safety supervisor")
+    p.set_defaults(func=_cmd_evaluate)
 
     p = sub.add_parser("demo", help="the main job: closed-loop following in the simulator, with a report")
     p.add_argument("--out", type=Path, default=Path("out/demo"))

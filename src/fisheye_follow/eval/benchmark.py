@@ -1,0 +1,137 @@
+"""`fisheye-follow evaluate`: every scenario of a suite for K seeds, metrics and paper-style tables.
+
+Each metric is averaged over seeds (EVALUATION.md). Tables follow the paper's layout:
+Table I (route following errors), Table II (lateral accuracy per scenario), Table III (braking:
+RT, UJ/km, max e_long, PBD), then sudden acceleration and the challenging scenarios.
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+from pathlib import Path
+
+import numpy as np
+
+from ..sim.scenario import SUITE_PAPER
+from .closed_loop import run_episode
+from .plots import plot_time_series, plot_trajectories
+
+SUITES = {"paper": list(SUITE_PAPER)}
+LATERAL = ("roundabout", "right_angle", "u_turn")
+BRAKING = ("brake_3.5", "brake_5")
+ACCEL = ("accel_10_20", "accel_0_20")
+WEATHER = ("route", "route_dusk", "route_night", "route_rain")
+
+
+def make_agent(name: str, checkpoint=None, supervisor: bool = True):
+    from ..agents.expert import ExpertAgent, ExpertPlanFollower
+    from ..errors import FisheyeFollowError
+
+    if name == "expert":
+        return ExpertAgent()
+    if name == "expert-plan":
+        return ExpertPlanFollower()
+    if name in ("e2e", "no-mask", "fixed-interval", "single-frame"):
+        if checkpoint is None:
+            raise FisheyeFollowError(f"agent {name} needs --checkpoint")
+        from ..agents.e2e import load_e2e_agent
+
+        return load_e2e_agent(checkpoint, name=name, supervisor=supervisor)
+    raise FisheyeFollowError(f"unknown agent {name!r}; known: expert, expert-plan, e2e, no-mask, fixed-interval, "
+                             "single-frame")
+
+
+def evaluate(agent_factory, scenarios, seeds: int, out_dir, progress: bool = True, plots: bool = True) -> dict:
+    """Run ``agent_factory()`` on every scenario and seed; write results.json and the pictures."""
+    from tqdm import tqdm
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    runs = []
+    agent_name = None
+    with tqdm(total=len(scenarios) * seeds, unit="episode", desc="evaluate", disable=not progress) as bar:
+        for name in scenarios:
+            for seed in range(seeds):
+                agent = agent_factory()
+                agent_name = agent.name
+                res = run_episode(agent, name, seed, progress=False)
+                entry = {"scenario": name, "seed": seed, **res.metrics.as_dict(),
+                         "rt_median_ms": float(np.median(res.response_time_s) * 1e3),
+                         "rt_p99_ms": float(np.percentile(res.response_time_s, 99) * 1e3)}
+                if hasattr(agent, "interventions"):
+                    entry["supervisor"] = dict(agent.interventions)
+                runs.append(entry)
+                if plots and seed == 0:
+                    plot_trajectories(res, out / f"{name}_trajectory.png")
+                    plot_time_series(res, out / f"{name}_errors.png")
+                bar.update(1)
+    summary = summarise(runs)
+    result = {"agent": agent_name, "seeds": seeds, "machine": platform.processor() or platform.machine(),
+              "runs": runs, "mean_over_seeds": summary}
+    (out / "results.json").write_text(json.dumps(result, indent=2, default=float))
+    (out / "tables.md").write_text(tables_markdown({agent_name: summary}))
+    return result
+
+
+def summarise(runs: list[dict]) -> dict:
+    """Mean of each numeric metric over seeds, per scenario; collisions counted."""
+    by = {}
+    for r in runs:
+        by.setdefault(r["scenario"], []).append(r)
+    out = {}
+    for name, rs in by.items():
+        keys = [k for k, v in rs[0].items() if isinstance(v, (int, float)) and not isinstance(v, bool) and k != "seed"]
+        s = {k: float(np.mean([r[k] for r in rs if r.get(k) is not None])) if any(r.get(k) is not None for r in rs)
+             else None for k in keys}
+        s["pbd_m"] = float(np.mean([r["pbd_m"] for r in rs if r["pbd_m"] is not None])) \
+            if any(r["pbd_m"] is not None for r in rs) else None
+        s["collisions"] = sum(r["collision"] is not None for r in rs)
+        s["tracking_kept"] = sum(bool(r["tracking_kept"]) for r in rs) / len(rs)
+        s["seeds"] = len(rs)
+        out[name] = s
+    return out
+
+
+def _f(v, nd=2):
+    return "-" if v is None else f"{v:.{nd}f}"
+
+
+def tables_markdown(summaries: dict[str, dict]) -> str:
+    """Paper-style tables for one or more agents (``{agent: summarise(...)}``)."""
+    lines = ["## Table I: following errors on the route (m)", "",
+             "| agent | avg long | max long | avg lat | max lat | UJ/km | collisions |", "|---|---|---|---|---|---|---|"]
+    for a, s in summaries.items():
+        r = s.get("route")
+        if r:
+            lines.append(f"| {a} | {_f(r['avg_long_m'])} | {_f(r['max_long_m'])} | {_f(r['avg_lat_m'])} | "
+                         f"{_f(r['max_lat_m'])} | {_f(r['uj_per_km'], 1)} | {r['collisions']} |")
+    lines += ["", "## Table II: lateral accuracy (avg / max e_lat, m)", "",
+              "| agent | " + " | ".join(LATERAL) + " |", "|---|" + "---|" * len(LATERAL)]
+    for a, s in summaries.items():
+        cells = [f"{_f(s[n]['avg_lat_m'])} / {_f(s[n]['max_lat_m'])}" if n in s else "-" for n in LATERAL]
+        lines.append(f"| {a} | " + " | ".join(cells) + " |")
+    lines += ["", "## Table III: braking", "",
+              "| agent | scenario | RT median / p99 (ms) | UJ/km | max e_long (m) | PBD (m) | collisions |",
+              "|---|---|---|---|---|---|---|"]
+    for a, s in summaries.items():
+        for n in BRAKING:
+            if n in s:
+                r = s[n]
+                lines.append(f"| {a} | {n} | {_f(r['rt_median_ms'], 1)} / {_f(r['rt_p99_ms'], 1)} | "
+                             f"{_f(r['uj_per_km'], 1)} | {_f(r['max_long_m'])} | {_f(r['pbd_m'])} | {r['collisions']} |")
+    lines += ["", "## Sudden acceleration", "", "| agent | scenario | max e_long (m) | tracking kept |", "|---|---|---|---|"]
+    for a, s in summaries.items():
+        for n in ACCEL:
+            if n in s:
+                lines.append(f"| {a} | {n} | {_f(s[n]['max_long_m'])} | {s[n]['tracking_kept']:.0%} |")
+    lines += ["", "## Weather and challenging scenarios", "",
+              "| agent | scenario | avg long | max long | avg lat | max lat | collisions | tracking kept |",
+              "|---|---|---|---|---|---|---|---|"]
+    for a, s in summaries.items():
+        for n in WEATHER[1:] + ("narrow", "dense"):
+            if n in s:
+                r = s[n]
+                lines.append(f"| {a} | {n} | {_f(r['avg_long_m'])} | {_f(r['max_long_m'])} | {_f(r['avg_lat_m'])} | "
+                             f"{_f(r['max_lat_m'])} | {r['collisions']} | {r['tracking_kept']:.0%} |")
+    return "\n".join(lines) + "\n"
