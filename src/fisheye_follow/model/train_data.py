@@ -75,7 +75,7 @@ class ClipTrainingSet(Dataset):
                                    max(1, int(round(m.fixed_interval_s / dt))))
             lead_xy, dist = _noisy_lead_xy_odom(vec, cfg.train.lead_position_noise_m, rng)
             hist = [h.frame_ids for h in sample_episode(sampler, lead_xy, dist)]
-            k_vel = max(1, int(round(m.velocity_interval_s / dt)))
+            k_vel = max(0, int(round(m.velocity_interval_s / dt)))  # 0: the current frame itself
             self.episodes.append(_EpisodeIndex(str(p), n, dt, hist, [max(0, k - k_vel) for k in range(n)], vec))
         self.items = [(e, k0) for e, ep in enumerate(self.episodes)
                       for k0 in range(0, max(1, ep.n - self.m_current + 1), self.stride)]

@@ -57,7 +57,7 @@ class StreamingEngine:
         self.device = torch.device(device)
         self.amp_dtype = amp_dtype
         m = net.cfg
-        self.k_velocity = max(1, int(round(m.velocity_interval_s / FRAME_DT_S)))
+        self.k_velocity = max(0, int(round(m.velocity_interval_s / FRAME_DT_S)))
         self.sampler = make_sampler(m.sampler, m.n_history, m.sampler_sigma_m,
                                     max(1, int(round(m.fixed_interval_s / FRAME_DT_S))))
         self.lost_after_s = lost_after_s
