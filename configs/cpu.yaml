@@ -6,7 +6,10 @@ model:
   n_history: 3
   sampler: dynamic
 train:
-  steps: 2400
+  steps: 2200
+  eval_every: 400
+  checkpoint_every: 100
+  gt_mask_steps: 700
   batch_clips: 2
   clip_current: 6
   lr: 0.001

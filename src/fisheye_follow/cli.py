@@ -99,10 +99,30 @@ def _cmd_dataset(args) -> int:
 
 
 def _cmd_train(args) -> int:
-    from .model.train import train
+    import json
 
-    res = train(args.config, args.data, args.out, resume=args.resume)
-    print(f"trained to step {res['step']}: loss {res.get('loss', float('nan')):.4f}; run in {args.out}")
+    from .model.config import load_config
+    from .model.curves import plot_curves
+    from .model.open_loop import open_loop_metrics
+    from .model.train import train
+    from .model.train_data import ClipTrainingSet
+
+    cfg = load_config(args.config)
+    test_set = None
+
+    def eval_fn(net, step):
+        nonlocal test_set
+        if test_set is None:
+            test_set = ClipTrainingSet(args.data, cfg, "test", seed=cfg.train.seed, stride=cfg.train.clip_current * 4)
+        m = open_loop_metrics(net, test_set, cfg, device=next(net.parameters()).device, max_items=args.eval_clips)
+        with (Path(args.out) / "open_loop.jsonl").open("a") as f:
+            f.write(json.dumps({"step": step, **m}) + "\n")
+        return m["all"]
+
+    res = train(cfg, args.data, args.out, resume=args.resume, eval_fn=eval_fn)
+    curves = plot_curves(args.out)
+    print(f"trained to step {res['step']}: loss {res.get('loss', float('nan')):.4f}; run in {args.out}; "
+          f"curves: {curves}")
     return 0
 
 
@@ -170,6 +190,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--data", type=Path, required=True)
     p.add_argument("--out", type=Path, required=True)
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoint")
+    p.add_argument("--eval-clips", type=int, default=40, help="test clips of each open-loop evaluation")
     p.set_defaults(func=_cmd_train)
 
     p = sub.add_parser("evaluate", help="closed-loop benchmark of an agent on a scenario suite")
