@@ -46,7 +46,7 @@ class EngineOutput:
 @dataclass
 class _Cached:
     idx: torch.Tensor  # (M,) flat BEV cells that are non-zero
-    val: torch.Tensor  # (M, C) their features (fp16)
+    val: torch.Tensor  # (M, C) their features
     odom: tuple[float, float, float]
 
 
@@ -147,7 +147,7 @@ class StreamingEngine:
         c = bev.shape[0]
         flat = bev.reshape(c, -1)
         idx = torch.nonzero(flat.abs().sum(0) > 0)[:, 0]
-        self.cache[fid] = _Cached(idx, flat[:, idx].T.to(torch.float16), odom)
+        self.cache[fid] = _Cached(idx, flat[:, idx].T.contiguous(), odom)
 
     def _dense(self, fid: int, like: torch.Tensor) -> torch.Tensor:
         e = self.cache[fid]
@@ -166,4 +166,4 @@ class StreamingEngine:
 
     @property
     def cache_bytes(self) -> int:
-        return sum(e.idx.numel() * 8 + e.val.numel() * 2 for e in self.cache.values())
+        return sum(e.idx.numel() * 8 + e.val.numel() * e.val.element_size() for e in self.cache.values())
