@@ -19,6 +19,17 @@ def _plt():
     return plt
 
 
+def _save(fig, path_png) -> Path:
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    path_png = Path(path_png)
+    path_png.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path_png)
+    plt.close(fig)
+    return path_png
+
+
 def plot_trajectories(result, path_png, title: str | None = None) -> Path:
     """Top-down paths of the lead (yellow) and the ego (green), equal axes, 1 m grid where it fits."""
     plt = _plt()
@@ -45,12 +56,7 @@ def plot_trajectories(result, path_png, title: str | None = None) -> Path:
     ax.set_title(title or f"{result.agent} on {result.scenario} (seed {result.seed}); grid {grid:g} m\n"
                  f"lat avg/max {m.avg_lat_m:.2f}/{m.max_lat_m:.2f} m, long avg/max {m.avg_long_m:.2f}/"
                  f"{m.max_long_m:.2f} m")
-    fig.tight_layout()
-    path_png = Path(path_png)
-    path_png.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path_png)
-    plt.close(fig)
-    return path_png
+    return _save(fig, path_png)
 
 
 def plot_time_series(result, path_png) -> Path:
@@ -77,9 +83,4 @@ def plot_time_series(result, path_png) -> Path:
         ax.axvspan(0, 3.0, color="#dddddd", alpha=0.5, lw=0)  # the warm-up, not scored
     axes[0].legend(loc="upper left")
     axes[0].set_title(f"{result.agent} on {result.scenario} (seed {result.seed}); grey: 3 s warm-up")
-    fig.tight_layout()
-    path_png = Path(path_png)
-    path_png.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path_png)
-    plt.close(fig)
-    return path_png
+    return _save(fig, path_png)

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from .path import dash_segments
 from .scene_types import GroundLayer, Material
 
 #: Albedo (sRGB-ish, 0..1) and texture noise amplitude of each material.
@@ -46,23 +47,6 @@ class GroundWindow:
     level_res_m: tuple[float, ...]
 
 
-def _dash_segments(points: np.ndarray, on_m: float, off_m: float) -> list[np.ndarray]:
-    """Split a polyline into its painted dashes."""
-    seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
-    s = np.concatenate([[0.0], np.cumsum(seg)])
-    if s[-1] <= 0:
-        return []
-    period = on_m + off_m
-    out = []
-    start = 0.0
-    while start < s[-1]:
-        end = min(start + on_m, s[-1])
-        ts = np.concatenate([[start], s[(s > start) & (s < end)], [end]])
-        out.append(np.stack([np.interp(ts, s, points[:, 0]), np.interp(ts, s, points[:, 1])], 1))
-        start += period
-    return out
-
-
 class GroundRaster:
     """Lazily rasterised, LRU-cached ground tiles of one world (deterministic by ``seed``)."""
 
@@ -86,7 +70,7 @@ class GroundRaster:
             pts = np.asarray(pts, np.float64)
             if len(pts) < 2:
                 continue
-            pieces = [pts] if dash is None else _dash_segments(pts, *dash)
+            pieces = [pts] if dash is None else dash_segments(pts, *dash)
             lines += [(q, float(width), Material(mat)) for q in pieces if len(q) >= 2]
         self._lines = lines
         self._line_bbox = np.array([[q[:, 0].min() - w, q[:, 1].min() - w, q[:, 0].max() + w, q[:, 1].max() + w]

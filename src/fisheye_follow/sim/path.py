@@ -113,3 +113,17 @@ class Polyline:
         d /= np.linalg.norm(d, axis=1, keepdims=True)
         normal = np.stack([-d[:, 1], d[:, 0]], axis=1)
         return self.xy + lateral_m * normal
+
+
+def dash_segments(points_xy: np.ndarray, on_m: float, off_m: float) -> list[np.ndarray]:
+    """Split a polyline ``(P, 2)`` into its painted dashes: ``on_m`` painted, ``off_m`` gap, repeated."""
+    pts = np.asarray(points_xy, dtype=np.float64)
+    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    out, start = [], 0.0
+    while start < s[-1]:
+        end = min(start + on_m, s[-1])
+        ts = np.concatenate([[start], s[(s > start) & (s < end)], [end]])
+        out.append(np.stack([np.interp(ts, s, pts[:, 0]), np.interp(ts, s, pts[:, 1])], 1))
+        start += on_m + off_m
+    return out

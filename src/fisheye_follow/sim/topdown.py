@@ -7,6 +7,7 @@ import math
 import numpy as np
 
 from ..protocol import EGO_CAR, LEAD_CAR
+from .path import dash_segments
 from .scene_types import Material
 
 #: Colours of the ground materials in the plot.
@@ -16,18 +17,6 @@ MATERIAL_COLOUR = {
     Material.DIRT: "#8a7150", Material.ISLAND: "#6f9a45",
 }
 USER_COLOUR = {"pedestrian": "#e0389a", "cyclist": "#19b5e6", "vehicle": "#f08a1c"}
-
-
-def _dashes(points: np.ndarray, on_m: float, off_m: float) -> list[np.ndarray]:
-    seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
-    s = np.concatenate([[0.0], np.cumsum(seg)])
-    out, start = [], 0.0
-    while start < s[-1]:
-        end = min(start + on_m, s[-1])
-        ts = np.concatenate([[start], s[(s > start) & (s < end)], [end]])
-        out.append(np.stack([np.interp(ts, s, points[:, 0]), np.interp(ts, s, points[:, 1])], 1))
-        start += on_m + off_m
-    return out
 
 
 def _line_band(points: np.ndarray, width: float) -> np.ndarray | None:
@@ -103,7 +92,7 @@ def plot_world_topdown(world, path_png, t_s: float = 0.0, region=None, dpi: int 
         pts = np.asarray(pts)
         if not visible(pts):
             continue
-        for q in ([pts] if dash is None else _dashes(pts, *dash)):
+        for q in ([pts] if dash is None else dash_segments(pts, *dash)):
             band = _line_band(q, width)
             if band is not None:
                 bands.append(band)
