@@ -98,3 +98,22 @@ def test_empty_mask_gives_an_empty_bev_and_perception_only_has_no_planner(make):
     with torch.no_grad():
         out, _ = run_all(net_p, torch.rand(2, 3, 96, 128))
     assert "waypoints" not in out and out["poses"].shape == (2, 4, 3)
+
+
+def test_per_image_choice_of_ground_truth_or_predicted_mask(make):
+    net, _ = make()
+    hf, wf = net.feature_size
+    gt = torch.zeros(2, hf, wf)
+    gt[:, 8:12, 10:16] = 1
+    with torch.no_grad():
+        enc = net.encode_frame(torch.rand(2, 3, 96, 128), gt, torch.tensor([True, False]))
+    predicted = (torch.sigmoid(enc["mask_logits"][1]) >= net.cfg.mask_threshold) & net.cell_valid
+    assert torch.equal(enc["keep"][0], (gt[0] >= 0.5) & net.cell_valid)
+    assert torch.equal(enc["keep"][1], predicted)
+
+
+def test_teacher_forcing_fades_out(tiny_config):
+    from fisheye_follow.model.train import gt_mask_probability
+
+    cfg = tiny_config(gt_mask_steps=100)
+    assert [gt_mask_probability(s, cfg) for s in (0, 99, 100, 150, 200, 500)] == [1.0, 1.0, 1.0, 0.5, 0.0, 0.0]

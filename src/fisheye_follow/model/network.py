@@ -139,12 +139,14 @@ class FollowNet(nn.Module):
             self.plan_out = nn.Linear(cfg.planner_hidden, 2)
 
     # ------------------------------------------------------------------ per frame
-    def encode_frame(self, images: torch.Tensor, gt_mask: torch.Tensor | None = None) -> dict:
+    def encode_frame(self, images: torch.Tensor, gt_mask: torch.Tensor | None = None,
+                     use_gt: torch.Tensor | None = None) -> dict:
         """Images ``(B, 3, H, W)`` in [0, 1] -> BEV ``(B, C', NX, NY)`` plus the per-cell heads.
 
         ``gt_mask (B, Hf, Wf)``: lift with this mask instead of the predicted one (teacher forcing
-        early in training). Returns ``bev``, ``depth_logits (B, D, Hf, Wf)``, ``mask_logits (B, Hf, Wf)``
-        and ``keep (B, Hf, Wf)`` (the binarised mask actually used).
+        early in training); ``use_gt (B,)`` bool picks, per image, the ground truth (True) or the
+        prediction. Returns ``bev``, ``depth_logits (B, D, Hf, Wf)``, ``mask_logits (B, Hf, Wf)`` and
+        ``keep (B, Hf, Wf)`` (the binarised mask actually used).
         """
         x = (images - self.mean) / self.std
         feats = self.backbone(x)
@@ -152,10 +154,12 @@ class FollowNet(nn.Module):
         mask_logits = self.mask_head(feats)[:, 0]
         if not self.cfg.use_mask:
             keep = self.cell_valid[None].expand(feats.shape[0], -1, -1)
-        elif gt_mask is not None:
-            keep = (gt_mask >= 0.5) & self.cell_valid[None]
         else:
-            keep = (torch.sigmoid(mask_logits.detach()) >= self.cfg.mask_threshold) & self.cell_valid[None]
+            keep = torch.sigmoid(mask_logits.detach()) >= self.cfg.mask_threshold
+            if gt_mask is not None:
+                gt = gt_mask >= 0.5
+                keep = gt if use_gt is None else torch.where(use_gt[:, None, None], gt, keep)
+            keep = keep & self.cell_valid[None]
         masked = feats * keep[:, None].to(feats.dtype)  # S_hat (.) F, the hard mask carries no gradient
         depth_prob = depth_logits.float().softmax(1)
         bev = self.bev_reduce(masked_voxel_pool(masked.float(), depth_prob, keep, self.frustum_index, self.grid))
@@ -194,10 +198,11 @@ class FollowNet(nn.Module):
             out["waypoints"] = self.plan(fused)
         return out
 
-    def forward(self, images, gt_mask, current_idx, history_idx, history_rel, velocity_idx, velocity_rel):
+    def forward(self, images, gt_mask, current_idx, history_idx, history_rel, velocity_idx, velocity_rel,
+                use_gt=None):
         """A training batch: encode ``images (U, 3, H, W)`` once, then fuse and plan each sample, whose
         frames are given as indices into the encoded images (``history_idx (M, N)`` oldest first)."""
-        enc = self.encode_frame(images, gt_mask)
+        enc = self.encode_frame(images, gt_mask, use_gt)
         bev = enc["bev"]
         n = history_idx.shape[1]
         out = self.fuse_and_plan(bev[current_idx], [bev[history_idx[:, i]] for i in range(n)],

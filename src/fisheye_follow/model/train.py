@@ -84,18 +84,34 @@ def to_device(batch: dict, device) -> dict:
     return {k: v.to(device, non_blocking=True) for k, v in batch.items()}
 
 
-def forward_batch(net, batch: dict, cfg: Config, use_gt_mask: bool, amp_dtype=None):
+def gt_mask_probability(step: int, cfg: Config) -> float:
+    """Share of images lifted with the ground-truth mask: 1 for the first ``gt_mask_steps`` steps,
+    then falling linearly to 0 over as many steps again (a hard switch would feed the fusion empty
+    BEVs while the mask head's probabilities are still below the threshold)."""
+    n = cfg.train.gt_mask_steps
+    if not cfg.model.use_mask or n <= 0:
+        return 0.0
+    return float(min(1.0, max(0.0, 2.0 - step / n)))
+
+
+def forward_batch(net, batch: dict, cfg: Config, use_gt_mask, amp_dtype=None, step: int = 0):
     """Encode the clip images once, gather each sample's frames, fuse, plan; return loss and outputs.
 
-    ``net`` is a :class:`FollowNet` or a DistributedDataParallel wrapping one.
+    ``net`` is a :class:`FollowNet` or a DistributedDataParallel wrapping one. ``use_gt_mask``: a bool,
+    or the probability that each image is lifted with the ground-truth mask (drawn from ``step``).
     """
     module = net.module if hasattr(net, "module") else net
     device = batch["images"].device
     images = batch["images"].float() / 255.0
-    gt_mask = batch["lead_frac"] >= 0.5 if use_gt_mask else None
+    p = float(use_gt_mask)
+    gt_mask = batch["lead_frac"] >= 0.5 if p > 0 else None
+    use_gt = None
+    if 0.0 < p < 1.0:
+        g = torch.Generator().manual_seed(cfg.train.seed * 1_000_003 + step)
+        use_gt = (torch.rand(images.shape[0], generator=g) < p).to(device)
     with torch.autocast(device.type, dtype=amp_dtype or torch.float32, enabled=amp_dtype is not None):
         out, enc = net(images, gt_mask, batch["current_idx"], batch["history_idx"], batch["history_rel"],
-                       batch["velocity_idx"], batch["velocity_rel"])
+                       batch["velocity_idx"], batch["velocity_rel"], use_gt)
     loss, terms = follow_loss(out, enc, batch, cfg, module.cell_valid)
     return loss, terms, out, enc
 
@@ -256,8 +272,7 @@ def train(config_path_or_cfg, data_root, out_dir, resume: bool = False, progress
         while step < total_steps:
             net.train()
             batch = to_device(pool.get(step), device)
-            use_gt = step < cfg.train.gt_mask_steps and cfg.model.use_mask
-            loss, terms, _, _ = forward_batch(runner, batch, cfg, use_gt, amp_dtype)
+            loss, terms, _, _ = forward_batch(runner, batch, cfg, gt_mask_probability(step, cfg), amp_dtype, step)
             opt.zero_grad(set_to_none=True)
             loss.backward()
             gnorm = torch.nn.utils.clip_grad_norm_(net.parameters(), cfg.train.grad_clip)
