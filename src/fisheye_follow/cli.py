@@ -85,7 +85,7 @@ def _cmd_dataset(args) -> int:
         from .data.check import check_dataset
 
         report = check_dataset(args.dir)
-        print(report.format() if hasattr(report, "format") else report)
+        print(report.format())
         return 0 if report.ok else 1
     from .data.show import dataset_summary, write_sample_sheet
 

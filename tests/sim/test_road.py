@@ -32,21 +32,6 @@ def mixed():
     return build_road(MIXED, RoadStyle())
 
 
-def _material_at(ground, points):
-    """Material under each point as the painter leaves it (last polygon containing the point wins)."""
-    from matplotlib.path import Path
-
-    out = np.full(len(points), int(Material.GRASS))
-    for poly, mat in ground.polygons:
-        lo, hi = poly.min(0), poly.max(0)
-        sel = np.all((points >= lo) & (points <= hi), axis=1)
-        if sel.any():
-            inside = Path(poly).contains_points(points[sel])
-            idx = np.nonzero(sel)[0][inside]
-            out[idx] = int(mat)
-    return out
-
-
 def test_samples_are_dense_and_heading_is_continuous(mixed):
     step = np.diff(mixed.lead_path.s)
     assert step.max() <= SAMPLE_STEP_M + 1e-9 and step.min() > 0
@@ -79,7 +64,7 @@ def test_arc_ends_where_geometry_says():
 
 
 @pytest.mark.parametrize("direction,sign", [("right", -1), ("left", 1)])
-def test_right_angle_turn_changes_heading_by_90(direction, sign):
+def test_right_angle_turn_changes_heading_by_90(direction, sign, material_at):
     road = build_road([{"type": "straight", "length_m": 20},
                        {"type": "intersection", "direction": direction, "approach_m": 10, "exit_m": 10}], RoadStyle())
     assert wrap_angle(road.lead_heading[-1] - road.lead_heading[0]) == pytest.approx(sign * math.pi / 2)
@@ -94,10 +79,10 @@ def test_right_angle_turn_changes_heading_by_90(direction, sign):
     # the crossing road is drawn: asphalt on both sides of the junction along the crossing direction
     ground = road.ground_layer()
     probes = np.array([j.centre_xy + exit_dir * d for d in (-20.0, 0.0, 20.0)])
-    assert np.all(_material_at(ground, probes) == int(Material.ASPHALT))
+    assert np.all(material_at(ground, probes) == int(Material.ASPHALT))
 
 
-def test_roundabout_goes_counter_clockwise_around_the_island_and_exits():
+def test_roundabout_goes_counter_clockwise_around_the_island_and_exits(material_at):
     road = build_road([{"type": "straight", "length_m": 20},
                        {"type": "roundabout", "island_radius_m": 8, "exit_deg": 90},
                        {"type": "straight", "length_m": 20}], RoadStyle())
@@ -111,7 +96,7 @@ def test_roundabout_goes_counter_clockwise_around_the_island_and_exits():
     assert wrap_angle(road.lead_heading[-1] - road.lead_heading[0]) == pytest.approx(math.pi / 2, abs=1e-6)
     assert dist[-1] > j.radius_m  # and it leaves the roundabout
     ground = road.ground_layer()
-    assert _material_at(ground, j.centre_xy[None])[0] == int(Material.ISLAND)
+    assert material_at(ground, j.centre_xy[None])[0] == int(Material.ISLAND)
 
 
 @pytest.mark.parametrize("exit_deg", [-90.0, 0.0, 180.0])
@@ -129,13 +114,13 @@ def test_u_turn_reverses_and_legs_are_parallel():
     assert road.lead_path.xy[-1] == pytest.approx([0.0, 18.0], abs=1e-3)
 
 
-def test_lead_swept_path_is_on_asphalt(mixed):
+def test_lead_swept_path_is_on_asphalt(mixed, material_at):
     """The lead's body (path +- half its width) drives on asphalt everywhere, junctions included."""
     ground = mixed.ground_layer()
     h = mixed.lead_heading[::5]
     n = np.stack([-np.sin(h), np.cos(h)], 1)
     pts = np.concatenate([mixed.lead_path.xy[::5] + f * 0.95 * n for f in (-1.0, 0.0, 1.0)])
-    mats = _material_at(ground, pts)
+    mats = material_at(ground, pts)
     on_road = np.isin(mats, [int(Material.ASPHALT), int(Material.MARKING_WHITE)])  # zebras are on asphalt
     assert np.all(on_road), np.unique(mats, return_counts=True)
 
@@ -219,13 +204,13 @@ def test_segment_index_distances_match_brute_force():
     assert index.convex_distances(polys, 20.0) == pytest.approx(exact, abs=1e-9)
 
 
-def test_material_raster_agrees_with_polygons(mixed):
+def test_material_raster_agrees_with_polygons(mixed, material_at):
     ground = mixed.ground_layer()
     raster = MaterialRaster(ground, ground_bounds(ground, 5.0), 0.25)
     rng = np.random.default_rng(0)
     lo, hi = np.array(ground_bounds(ground)[:2]), np.array(ground_bounds(ground)[2:])
     pts = lo + rng.random((3000, 2)) * (hi - lo)
-    agree = raster.at(pts) == _material_at(ground, pts)
+    agree = raster.at(pts) == material_at(ground, pts)
     assert agree.mean() > 0.97  # disagreements only within a cell of an edge
 
 

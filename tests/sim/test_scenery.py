@@ -38,17 +38,6 @@ def scenery(road, narrow_spec):
     return place_scenery(road, np.random.default_rng(7), density=1.5, first_id=2, narrow=narrow_spec)
 
 
-def _material_at(ground, points):
-    out = np.full(len(points), int(Material.GRASS))
-    for poly, mat in ground.polygons:
-        lo, hi = poly.min(0), poly.max(0)
-        sel = np.all((points >= lo) & (points <= hi), axis=1)
-        if sel.any():
-            idx = np.nonzero(sel)[0][Path(poly).contains_points(points[sel])]
-            out[idx] = int(mat)
-    return out
-
-
 def _densify(poly, step=0.05):
     """Points along a polygon's edges every ``step`` metres, plus its centroid."""
     out = [poly.mean(0)[None]]
@@ -95,12 +84,12 @@ def _outlines(prims, low_only=True):
     return out
 
 
-def test_props_are_off_the_road(road, scenery):
+def test_props_are_off_the_road(road, scenery, material_at):
     ground = road.ground_layer()
     for poly, kind in zip(scenery.footprints, scenery.kinds):
         if kind.startswith("narrow_"):
             continue
-        mats = set(_material_at(ground, _densify(poly)).tolist())
+        mats = set(material_at(ground, _densify(poly)).tolist())
         assert not mats & {int(Material.ASPHALT), int(Material.CURB), int(Material.DIRT)}, (kind, mats)
         if kind not in ("lamp", "pole", "sign"):
             assert int(Material.SIDEWALK) not in mats, kind

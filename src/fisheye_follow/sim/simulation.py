@@ -117,7 +117,6 @@ class Simulation:
         self.steps = 0
         x, y, yaw, v = w.ego_start
         self.ego_dyn = VehicleDynamics(EGO_CAR, initial_state=VehicleState(x, y, yaw, v))
-        self.ego_dyn.reset(VehicleState(x, y, yaw, v))
         self.lead_drv = LeadDriver(w.lead_route, w.lead_speed, w.lead_start_s)
         self.lead_drv.reset()
         # the path behind the lead's start is where it came from: the route up to it
