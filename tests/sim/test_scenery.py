@@ -4,7 +4,6 @@ import math
 
 import numpy as np
 import pytest
-from matplotlib.path import Path
 
 from fisheye_follow.errors import FisheyeFollowError
 from fisheye_follow.sim.collision import polygons_overlap
