@@ -117,3 +117,7 @@ def test_teacher_forcing_fades_out(tiny_config):
 
     cfg = tiny_config(gt_mask_steps=100)
     assert [gt_mask_probability(s, cfg) for s in (0, 99, 100, 150, 200, 500)] == [1.0, 1.0, 1.0, 0.5, 0.0, 0.0]
+    cfg = tiny_config(gt_mask_steps=100, gt_mask_fade_steps=0)
+    assert [gt_mask_probability(s, cfg) for s in (0, 99, 100, 101)] == [1.0, 1.0, 0.0, 0.0]
+    cfg = tiny_config(gt_mask_steps=100, gt_mask_fade_steps=50)
+    assert [gt_mask_probability(s, cfg) for s in (99, 125, 150)] == [1.0, 0.5, 0.0]

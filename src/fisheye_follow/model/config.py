@@ -57,7 +57,8 @@ class TrainConfig:
     log_every: int = 20
     eval_every: int = 500
     checkpoint_every: int = 250
-    gt_mask_steps: int = 800  # lift with the ground-truth mask for the first steps, then fade it out over as many
+    gt_mask_steps: int = 800  # lift with the ground-truth mask for the first steps, then fade it out
+    gt_mask_fade_steps: int | None = None  # over this many steps (None: as many again; 0: switch at once)
     lead_position_noise_m: float = 0.2  # noise on the label lead positions fed to the sampler in training
     lambda_w: float = 1.0
     lambda_p: float = 0.5

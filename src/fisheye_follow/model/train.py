@@ -86,12 +86,16 @@ def to_device(batch: dict, device) -> dict:
 
 def gt_mask_probability(step: int, cfg: Config) -> float:
     """Share of images lifted with the ground-truth mask: 1 for the first ``gt_mask_steps`` steps,
-    then falling linearly to 0 over as many steps again (a hard switch would feed the fusion empty
-    BEVs while the mask head's probabilities are still below the threshold)."""
+    then falling linearly to 0 over ``gt_mask_fade_steps`` (0: a hard switch; ``None``: as many
+    steps again). A fade avoids feeding the fusion empty BEVs while the mask head's probabilities
+    are still below the threshold; the hard switch is what the shipped cpu run used."""
     n = cfg.train.gt_mask_steps
     if not cfg.model.use_mask or n <= 0:
         return 0.0
-    return float(min(1.0, max(0.0, 2.0 - step / n)))
+    fade = n if cfg.train.gt_mask_fade_steps is None else cfg.train.gt_mask_fade_steps
+    if fade <= 0:
+        return 1.0 if step < n else 0.0
+    return float(min(1.0, max(0.0, 1.0 - (step - n) / fade)))
 
 
 def forward_batch(net, batch: dict, cfg: Config, use_gt_mask, amp_dtype=None, step: int = 0):
