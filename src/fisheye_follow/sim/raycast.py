@@ -8,8 +8,14 @@ from :class:`~fisheye_follow.sim.ground_raster.GroundWindow` atlases. Everything
 from __future__ import annotations
 
 import math
+import os
 
-import numba as nb
+# numba's OpenMP layer leaves its worker threads spinning after a parallel render, and every later
+# PyTorch call in the same process then costs 40-100x the CPU time (measured); the workqueue layer
+# does not. An explicit NUMBA_THREADING_LAYER in the environment still wins.
+os.environ.setdefault("NUMBA_THREADING_LAYER", "workqueue")
+
+import numba as nb  # noqa: E402
 import numpy as np
 
 from .scene_types import InstanceClass, Primitives
