@@ -10,6 +10,10 @@ Camera and odometry faults are caught here: a dropped frame (time jump), a repea
 (same timestamp or identical image), a timestamp going backwards, a black or saturated image, NaN or
 infinite odometry. A faulty step never produces a non-finite output: it reports the fault and
 returns no plan, and the agent hands over to its safety behaviour.
+
+The two network calls go through a backend: :class:`TorchBackend` (PyTorch, optional autocast) or
+:class:`~fisheye_follow.runtime.export.OrtBackend` (the ONNX export on onnxruntime). The cache, the
+sampler and the fault handling are the engine's and the same for both.
 """
 
 from __future__ import annotations
@@ -31,7 +35,8 @@ FRAME_DT_S = 0.05
 
 @dataclass
 class EngineOutput:
-    """What one step gives. ``waypoints`` is None when the step is faulty (see ``faults``)."""
+    """What one step gives. ``waypoints`` is None when the step is faulty (see ``faults``), and always
+    for a ``perception_only`` network (no planning head): there ``lead_pose is None`` marks a fault."""
 
     waypoints: np.ndarray | None  # (K, 2) ego frame
     lead_pose: np.ndarray | None  # (3,) current ego frame
@@ -50,13 +55,46 @@ class _Cached:
     odom: tuple[float, float, float]
 
 
-class StreamingEngine:
-    def __init__(self, net: FollowNet, device: str | torch.device = "cpu", amp_dtype=None,
-                 lost_after_s: float = 0.5):
+class TorchBackend:
+    """The engine's two network calls on PyTorch (optionally under autocast)."""
+
+    name = "torch"
+
+    def __init__(self, net: FollowNet, device: str | torch.device = "cpu", amp_dtype=None):
         self.net = net.eval().to(device)
+        self.cfg = net.cfg
         self.device = torch.device(device)
         self.amp_dtype = amp_dtype
-        m = net.cfg
+
+    def _autocast(self):
+        return torch.autocast(self.device.type, dtype=self.amp_dtype or torch.float32,
+                              enabled=self.amp_dtype is not None)
+
+    def encode(self, image: torch.Tensor) -> dict:
+        """``image (1, 3, H, W)`` in [0, 1] -> ``bev (1, C, NX, NY)`` float32, ``keep (1, Hf, Wf)`` bool, ..."""
+        with self._autocast():
+            enc = self.net.encode_frame(image)
+        return {**enc, "bev": enc["bev"].float()}
+
+    def fuse_and_plan(self, bev_current, bev_history, history_rel, bev_velocity, velocity_rel,
+                      ego_motion=None) -> dict:
+        with self._autocast():
+            return self.net.fuse_and_plan(bev_current, bev_history, history_rel, bev_velocity, velocity_rel,
+                                          ego_motion)
+
+
+class StreamingEngine:
+    """``net``: a :class:`FollowNet` (run on PyTorch) or a backend object with ``cfg``, ``device``,
+    ``encode(image) -> {bev, keep}`` and ``fuse_and_plan(...) -> {poses, speed[, waypoints]}``
+    (:class:`TorchBackend`, or :class:`~fisheye_follow.runtime.export.OrtBackend` for onnxruntime)."""
+
+    def __init__(self, net, device: str | torch.device = "cpu", amp_dtype=None,
+                 lost_after_s: float = 0.5):
+        self.backend = TorchBackend(net, device, amp_dtype) if isinstance(net, torch.nn.Module) else net
+        self.net = getattr(self.backend, "net", None)  # the PyTorch network, when there is one
+        self.device = torch.device(self.backend.device)
+        self.amp_dtype = getattr(self.backend, "amp_dtype", None)
+        self.cfg = m = self.backend.cfg
         self.k_velocity = max(0, int(round(m.velocity_interval_s / FRAME_DT_S)))
         self.sampler = make_sampler(m.sampler, m.n_history, m.sampler_sigma_m,
                                     max(1, int(round(m.fixed_interval_s / FRAME_DT_S))))
@@ -97,10 +135,11 @@ class StreamingEngine:
 
     # ------------------------------------------------------------------ one step
     @torch.no_grad()
-    def step(self, image: np.ndarray, t_s: float, odom_pose) -> EngineOutput:
+    def step(self, image: np.ndarray, t_s: float, odom_pose, ego_motion=(0.0, 0.0)) -> EngineOutput:
         """``image (H, W, 3)`` uint8 RGB at any size (resized to the network's), ``odom_pose`` the
-        odometry pose (x, y, yaw) at the frame's time."""
-        faults = self._faults(image, t_s, odom_pose)
+        odometry pose (x, y, yaw) at the frame's time, ``ego_motion`` its speed (m/s) and yaw rate
+        (rad/s), which the planner of a ``planner_ego_motion`` network reads."""
+        faults = self._faults(image, t_s, tuple(odom_pose) + tuple(ego_motion))
         hard = [x for x in faults if not x.startswith("frame gap")]
         if hard:
             return EngineOutput(None, None, None, 0, faults=faults)
@@ -108,14 +147,11 @@ class StreamingEngine:
         self.frame_id += 1
         fid = self.frame_id
         odom = tuple(float(v) for v in odom_pose)
-        net = self.net
-        w, h = net.cfg.image_size
+        w, h = self.cfg.image_size
         img = image if image.shape[:2] == (h, w) else cv2.resize(image, (w, h), interpolation=cv2.INTER_AREA)
         x = torch.from_numpy(np.ascontiguousarray(img)).to(self.device).permute(2, 0, 1)[None].float() / 255.0
-        with torch.autocast(self.device.type, dtype=self.amp_dtype or torch.float32,
-                            enabled=self.amp_dtype is not None):
-            enc = net.encode_frame(x)
-        bev = enc["bev"].float()[0]  # (C, NX, NY)
+        enc = self.backend.encode(x)
+        bev = enc["bev"][0]  # (C, NX, NY)
         self._store(fid, bev, odom)
         # history from the queue, on the last estimate of the lead (one frame of lag)
         lead_xy = self.lead_xy_odom if self.lead_xy_odom is not None else np.array([odom[0] + 8.0, odom[1]])
@@ -126,10 +162,9 @@ class StreamingEngine:
         dense = lambda i: self._dense(i, bev)  # noqa: E731
         rel = lambda i: torch.tensor([relative_pose(odom, self.cache[i].odom)], dtype=torch.float32,  # noqa: E731
                                      device=self.device)
-        with torch.autocast(self.device.type, dtype=self.amp_dtype or torch.float32,
-                            enabled=self.amp_dtype is not None):
-            out = net.fuse_and_plan(bev[None], [dense(i) for i in ids], [rel(i) for i in ids], dense(vel_id),
-                                    rel(vel_id))
+        motion = torch.tensor([[float(v) for v in ego_motion]], dtype=torch.float32, device=self.device)
+        out = self.backend.fuse_and_plan(bev[None], [dense(i) for i in ids], [rel(i) for i in ids], dense(vel_id),
+                                         rel(vel_id), motion if self.cfg.planner_ego_motion else None)
         pose = out["poses"][0, -1].float().cpu().numpy()
         wps = out["waypoints"][0].float().cpu().numpy() if "waypoints" in out else None
         speed = float(out["speed"][0])
