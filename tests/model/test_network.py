@@ -121,3 +121,25 @@ def test_teacher_forcing_fades_out(tiny_config):
     assert [gt_mask_probability(s, cfg) for s in (0, 99, 100, 101)] == [1.0, 1.0, 0.0, 0.0]
     cfg = tiny_config(gt_mask_steps=100, gt_mask_fade_steps=50)
     assert [gt_mask_probability(s, cfg) for s in (99, 125, 150)] == [1.0, 0.5, 0.0]
+
+
+def test_ego_motion_input_starts_neutral_and_then_steers_the_plan(tiny_config):
+    torch.manual_seed(0)
+    base_cfg = tiny_config().model
+    base = FollowNet(base_cfg, default_rig()).eval()
+    net = FollowNet(replace(base_cfg, planner_ego_motion=True), default_rig()).eval()
+    missing, unexpected = net.load_state_dict(base.state_dict(), strict=False)
+    assert not unexpected and missing and all(k.startswith("ego_motion_in.") for k in missing)
+    images = torch.rand(2, 3, 96, 128)
+    motion = torch.tensor([[3.0, 0.0], [8.0, 0.2]])
+    with torch.no_grad():
+        enc = net.encode_frame(images)
+        args = (enc["bev"], [enc["bev"]], [torch.zeros(2, 3)], enc["bev"], torch.zeros(2, 3))
+        ref = base.fuse_and_plan(*args)["waypoints"]
+        same = net.fuse_and_plan(*args, ego_motion=motion)["waypoints"]
+        assert torch.allclose(ref, same)  # zero-initialised: the pre-trained planner is unchanged
+        torch.nn.init.normal_(net.ego_motion_in[-1].weight)
+        moved = net.fuse_and_plan(*args, ego_motion=motion)["waypoints"]
+        assert (moved - ref).abs().max() > 1e-3
+    with pytest.raises(ValueError, match="ego_motion"):
+        net.fuse_and_plan(*args)

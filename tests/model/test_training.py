@@ -4,6 +4,7 @@ import json
 import os
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -71,7 +72,7 @@ def test_two_gloo_processes_train_in_sync(tiny_dataset, tmp_path):
     script = tmp_path / "ddp.py"
     script.write_text(f"""
 import json, os, sys, torch
-sys.path.insert(0, {str(Path(__file__).parent)!r})
+sys.path.insert(0, {str(Path(__file__).parent.parent)!r})
 from conftest import tiny_config
 from fisheye_follow.model.train import train
 torch.set_num_threads(1)
@@ -90,3 +91,24 @@ open({str(tmp_path)!r} + "/rank" + rank + ".json", "w").write(json.dumps(res))
     assert (tmp_path / "ddp" / "checkpoint.pt").exists() and len((tmp_path / "ddp" / "metrics.csv").read_text().splitlines()) == 4
     # and the ranks did different work: their losses differ (each took its own clips)
     assert r0["loss"] != r1["loss"]
+
+
+def test_init_from_and_train_only_train_just_the_named_parts(tiny_dataset, tiny_config, tmp_path):
+    train(tiny_config(steps=2), tiny_dataset, tmp_path / "stage1", progress=False)
+    src = tmp_path / "stage1" / "checkpoint.pt"
+    cfg = tiny_config(steps=4, init_from=str(src), train_only=["plan_in", "planner", "plan_out", "ego_motion_in"])
+    cfg = replace(cfg, model=replace(cfg.model, planner_ego_motion=True))
+    train(cfg, tiny_dataset, tmp_path / "stage2", progress=False)
+    a, _ = load_checkpoint(src)
+    b, _ = load_checkpoint(tmp_path / "stage2" / "checkpoint.pt")
+    sa, sb = a.state_dict(), b.state_dict()
+    for k, v in sa.items():
+        trained = k.startswith(("plan_in", "planner", "plan_out"))
+        if "running" in k or "num_batches" in k:
+            assert torch.equal(v, sb[k]), k  # frozen batch norms keep their statistics
+        elif not trained:
+            assert torch.equal(v, sb[k]), k
+    assert any(not torch.equal(sa[k], sb[k]) for k in sa if k.startswith("plan_out"))
+    assert any(k.startswith("ego_motion_in") for k in sb)
+    with pytest.raises(FisheyeFollowError, match="matches no parameter"):
+        train(tiny_config(steps=1, train_only=["nothing"]), tiny_dataset, tmp_path / "bad", progress=False)

@@ -39,6 +39,7 @@ class ModelConfig:
     fixed_interval_s: float = 0.5  # fixed-interval sampler and the velocity head's partner frame
     velocity_interval_s: float = 0.5
     perception_only: bool = False  # the multi-stage baseline's first stage: no planning head
+    planner_ego_motion: bool = False  # the planner also sees the odometry speed and yaw rate
 
 
 @dataclass(frozen=True)
@@ -48,6 +49,8 @@ class TrainConfig:
     clip_current: int = 6  # consecutive "current" frames per clip; their histories are loaded with them
     lr: float = 1e-3
     backbone_lr_scale: float = 1.0
+    init_from: str = ""  # start from this checkpoint's weights (new parameters keep their initialisation)
+    train_only: tuple = ()  # parameter-name prefixes to train; the rest is frozen (empty: train all)
     weight_decay: float = 1e-4
     warmup_steps: int = 100
     grad_clip: float = 5.0

@@ -137,6 +137,12 @@ class FollowNet(nn.Module):
             self.plan_in = mlp(cfg.fusion_hidden, 256, cfg.planner_hidden)
             self.planner = nn.GRUCell(2, cfg.planner_hidden)
             self.plan_out = nn.Linear(cfg.planner_hidden, 2)
+            if cfg.planner_ego_motion:
+                # the ego's odometry speed and yaw rate, added to the planner's initial hidden state;
+                # zero-initialised so that a network trained without it starts unchanged
+                self.ego_motion_in = mlp(2, 64, cfg.planner_hidden)
+                nn.init.zeros_(self.ego_motion_in[-1].weight)
+                nn.init.zeros_(self.ego_motion_in[-1].bias)
 
     # ------------------------------------------------------------------ per frame
     def encode_frame(self, images: torch.Tensor, gt_mask: torch.Tensor | None = None,
@@ -168,7 +174,7 @@ class FollowNet(nn.Module):
     # ------------------------------------------------------------------ over time
     def fuse_and_plan(self, bev_current: torch.Tensor, bev_history: list[torch.Tensor],
                       history_in_current: list[torch.Tensor], bev_velocity: torch.Tensor,
-                      velocity_in_current: torch.Tensor) -> dict:
+                      velocity_in_current: torch.Tensor, ego_motion: torch.Tensor | None = None) -> dict:
         """Temporal fusion and planning for a batch of samples.
 
         Args:
@@ -177,6 +183,8 @@ class FollowNet(nn.Module):
             history_in_current: N tensors ``(B, 3)``: pose of each history ego frame in the current
                 ego frame (odometry), for the warp.
             bev_velocity, velocity_in_current: the frame a fixed interval earlier, for the velocity head.
+            ego_motion: ``(B, 2)`` odometry speed (m/s) and yaw rate (rad/s) of the current frame;
+                needed when ``cfg.planner_ego_motion``.
         Returns:
             ``poses (B, N + 1, 3)`` lead pose per frame (history oldest first, current last) in the
             current ego frame, ``speed (B,)`` lead speed, ``waypoints (B, K, 2)`` (absent for the
@@ -195,23 +203,30 @@ class FollowNet(nn.Module):
         speed = self.velocity_head(torch.cat([cur, vel_emb], 1))[:, 0]
         out = {"poses": torch.stack(poses, 1), "speed": speed, "fused": fused}
         if not self.cfg.perception_only:
-            out["waypoints"] = self.plan(fused)
+            out["waypoints"] = self.plan(fused, ego_motion)
         return out
 
     def forward(self, images, gt_mask, current_idx, history_idx, history_rel, velocity_idx, velocity_rel,
-                use_gt=None):
+                use_gt=None, ego_motion=None):
         """A training batch: encode ``images (U, 3, H, W)`` once, then fuse and plan each sample, whose
         frames are given as indices into the encoded images (``history_idx (M, N)`` oldest first)."""
         enc = self.encode_frame(images, gt_mask, use_gt)
         bev = enc["bev"]
         n = history_idx.shape[1]
         out = self.fuse_and_plan(bev[current_idx], [bev[history_idx[:, i]] for i in range(n)],
-                                 [history_rel[:, i] for i in range(n)], bev[velocity_idx], velocity_rel)
+                                 [history_rel[:, i] for i in range(n)], bev[velocity_idx], velocity_rel,
+                                 ego_motion)
         return out, enc
 
-    def plan(self, fused: torch.Tensor) -> torch.Tensor:
-        """Autoregressive GRU: hidden from the fused feature, input the last waypoint, (0, 0) first."""
+    def plan(self, fused: torch.Tensor, ego_motion: torch.Tensor | None = None) -> torch.Tensor:
+        """Autoregressive GRU: hidden from the fused feature (plus the ego motion when configured),
+        input the last waypoint, (0, 0) first."""
         hidden = self.plan_in(fused)
+        if self.cfg.planner_ego_motion:
+            if ego_motion is None:
+                raise ValueError("this network's planner needs ego_motion (B, 2): odometry speed and yaw rate")
+            scale = ego_motion.new_tensor([0.1, 1.0])  # speed in 10 m/s, yaw rate in rad/s
+            hidden = hidden + self.ego_motion_in(ego_motion.to(hidden.dtype) * scale)
         wp = fused.new_zeros(fused.shape[0], 2)
         out = []
         for _ in range(self.cfg.n_waypoints):

@@ -115,9 +115,37 @@ def forward_batch(net, batch: dict, cfg: Config, use_gt_mask, amp_dtype=None, st
         use_gt = (torch.rand(images.shape[0], generator=g) < p).to(device)
     with torch.autocast(device.type, dtype=amp_dtype or torch.float32, enabled=amp_dtype is not None):
         out, enc = net(images, gt_mask, batch["current_idx"], batch["history_idx"], batch["history_rel"],
-                       batch["velocity_idx"], batch["velocity_rel"], use_gt)
+                       batch["velocity_idx"], batch["velocity_rel"], use_gt, batch.get("ego_motion"))
     loss, terms = follow_loss(out, enc, batch, cfg, module.cell_valid)
     return loss, terms, out, enc
+
+
+def _init_and_freeze(net, cfg: Config, resume: bool) -> list:
+    """Load ``train.init_from`` (a fresh run only; a resumed run has its own weights) and freeze
+    every parameter outside ``train.train_only``; returns the top-level modules left with no
+    trainable parameter (kept in eval mode)."""
+    t = cfg.train
+    if t.init_from and not resume:
+        src = Path(t.init_from)
+        if not src.is_file():
+            raise FisheyeFollowError(f"train.init_from: {src} not found")
+        state = torch.load(src, map_location="cpu", weights_only=False)["model"]
+        own = net.state_dict()
+        bad = [k for k in state if k in own and own[k].shape != state[k].shape]
+        if bad:
+            raise FisheyeFollowError(f"train.init_from: {src} does not fit this model ({bad[:3]} differ in shape)")
+        missing, unexpected = net.load_state_dict({k: v.float() if v.is_floating_point() else v
+                                                   for k, v in state.items()}, strict=False)
+        if unexpected:
+            raise FisheyeFollowError(f"train.init_from: {src} has parameters this model lacks: {unexpected[:3]}")
+    if not t.train_only:
+        return []
+    prefixes = tuple(t.train_only)
+    for n, p in net.named_parameters():
+        p.requires_grad_(n.startswith(prefixes))
+    if not any(p.requires_grad for p in net.parameters()):
+        raise FisheyeFollowError(f"train.train_only {list(prefixes)} matches no parameter")
+    return [m for _, m in net.named_children() if not any(p.requires_grad for p in m.parameters())]
 
 
 # ----------------------------------------------------------------------------------------------
@@ -169,6 +197,22 @@ def load_checkpoint(path, device="cpu") -> tuple[FollowNet, dict]:
     net = FollowNet(cfg.model, default_rig())
     net.load_state_dict({k: v.float() if v.is_floating_point() else v for k, v in ckpt["model"].items()})
     return net.to(device).eval(), ckpt
+
+
+def release_weights(checkpoint, out_path) -> Path:
+    """Write ``checkpoint``'s weights as fp16 with its config and step (no optimiser state): the
+    file that ships with the package. Loading it with :func:`load_checkpoint` gives float32 weights
+    within fp16 rounding of the originals."""
+    _, ckpt = load_checkpoint(checkpoint)
+    state = {k: (v.half() if v.is_floating_point() else v) for k, v in ckpt["model"].items()}
+    payload = {"model": state, "config": ckpt["config"], "step": int(ckpt["step"]),
+               "format": "fisheye-follow-checkpoint-1", "released_from": str(checkpoint)}
+    out = Path(out_path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(out.name + ".tmp")
+    torch.save(payload, tmp)
+    os.replace(tmp, out)
+    return out
 
 
 # ----------------------------------------------------------------------------------------------
@@ -244,9 +288,10 @@ def train(config_path_or_cfg, data_root, out_dir, resume: bool = False, progress
         raise FisheyeFollowError(f"{out} already holds a run (checkpoint.pt); use --resume or another --out")
     seed_everything(cfg.train.seed)
     net = build_model(cfg, device)
+    frozen = _init_and_freeze(net, cfg, resume)
     data = ClipTrainingSet(data_root, cfg, "train", seed=cfg.train.seed)
-    backbone = [p for n, p in net.named_parameters() if n.startswith("backbone.")]
-    rest = [p for n, p in net.named_parameters() if not n.startswith("backbone.")]
+    backbone = [p for n, p in net.named_parameters() if n.startswith("backbone.") and p.requires_grad]
+    rest = [p for n, p in net.named_parameters() if not n.startswith("backbone.") and p.requires_grad]
     opt = torch.optim.AdamW([{"params": backbone, "lr": cfg.train.lr * cfg.train.backbone_lr_scale},
                              {"params": rest, "lr": cfg.train.lr}], weight_decay=cfg.train.weight_decay)
     sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda s: lr_at(s, cfg))
@@ -275,6 +320,8 @@ def train(config_path_or_cfg, data_root, out_dir, resume: bool = False, progress
     try:
         while step < total_steps:
             net.train()
+            for m in frozen:  # frozen parts keep their batch-norm statistics
+                m.eval()
             batch = to_device(pool.get(step), device)
             loss, terms, _, _ = forward_batch(runner, batch, cfg, gt_mask_probability(step, cfg), amp_dtype, step)
             opt.zero_grad(set_to_none=True)

@@ -145,6 +145,8 @@ class ClipTrainingSet(Dataset):
             "velocity_rel": torch.from_numpy(vel_rel),
             "lead_poses": torch.from_numpy(pose_lbl),  # (M, N + 1, 3)
             "lead_speed": torch.from_numpy(v["lead_speed_mps"][current].astype(np.float32)),
+            "ego_motion": torch.from_numpy(np.stack([v["odom_speed_mps"][current],
+                                                     v["odom_yaw_rate_radps"][current]], 1).astype(np.float32)),
             "waypoints": torch.from_numpy(v["waypoints_ego"][current].astype(np.float32)),
             "episode": torch.tensor(e), "frames": torch.tensor(current),
         }
@@ -154,12 +156,12 @@ def collate_clips(items: list[dict]) -> dict:
     """Concatenate clips: the union images of all clips in one batch, indices shifted accordingly."""
     out = {"images": [], "depth_bin": [], "lead_frac": [], "current_idx": [], "history_idx": [],
            "velocity_idx": [], "history_rel": [], "velocity_rel": [], "lead_poses": [], "lead_speed": [],
-           "waypoints": []}
+           "waypoints": [], "ego_motion": []}
     offset = 0
     for it in items:
         n = it["images"].shape[0]
         for k in ("images", "depth_bin", "lead_frac", "history_rel", "velocity_rel", "lead_poses", "lead_speed",
-                  "waypoints"):
+                  "ego_motion", "waypoints"):
             out[k].append(it[k])
         for k in ("current_idx", "history_idx", "velocity_idx"):
             out[k].append(it[k] + offset)
