@@ -1,9 +1,18 @@
 """The camera-only end-to-end agent: streaming network -> waypoints -> controller, with a supervisor.
 
 It sees only images, timestamps and odometry. The safety supervisor (beyond the paper, reported
-separately so the network's own performance stays visible) brakes when the predicted lead pose
-and speed give a time-to-collision or gap below its limits, and slows the car to a stop when the
-lead is lost (no mask cells, or the engine reports a fault) for longer than ``lost_after_s``.
+separately so the network's own performance stays visible) brakes when the lead's gap or
+time-to-collision falls below its limits, and slows the car to a stop when the lead is lost (no
+mask cells, or the engine reports a fault) for longer than ``lost_after_s`` — at once and hard
+when the lead was last seen close.
+
+The gap is the smaller of two estimates: the network's lead pose, and a camera-geometry range —
+the ray of every lifted mask cell meets the flat road at some distance, and the nearest of those
+is under the lead's lowest edge (corrected for that edge's height, ``lead_clearance_m``). The
+closing speed is the larger of the ego speed minus the network's lead speed and the shrink rate
+of the geometric range (a line fitted over the last ``range_rate_window_s``). The
+network's metric estimates degrade when the lead comes closer than the training data ever had
+it (measured: a stopped lead at 3.9 m read as 5.4 m and 3 m/s); the geometric range does not.
 """
 
 from __future__ import annotations
@@ -26,6 +35,10 @@ class SupervisorConfig:
     min_ttc_s: float = 1.5
     lost_after_s: float = 0.5
     lost_decel_mps2: float = 2.5
+    lost_close_gap_m: float = 4.0  # lost while last seen this close: brake at once, hard
+    lost_close_decel_mps2: float = 6.0
+    range_rate_window_s: float = 0.6  # the geometric range's rate: a line fitted over this window
+    lead_clearance_m: float = 0.2  # height of a car's lowest visible edge (bumper, sills) above the road
 
 
 class E2EAgent:
@@ -33,10 +46,12 @@ class E2EAgent:
 
     def __init__(self, net, name: str = "e2e", device="cpu", amp_dtype=None,
                  supervisor: SupervisorConfig = SupervisorConfig()):
+        """``net``: a FollowNet or a streaming-engine backend (see :class:`StreamingEngine`)."""
         self.name = name
         self.engine = StreamingEngine(net, device, amp_dtype)
         self.follower = WaypointFollower()
         self.sup = supervisor
+        self._ground_x = _mask_ground_range(self.engine.cfg, supervisor.lead_clearance_m)
         self.reset()
 
     def reset(self) -> None:
@@ -45,39 +60,70 @@ class E2EAgent:
         self.last_cmd = Command(0.0, 0.0)
         self.interventions = {"ttc_or_gap": 0, "lead_lost": 0, "fault": 0}
         self.last_output: EngineOutput | None = None
+        self.last_gap_m: float | None = None
+        self._ranges: list[tuple[float, float]] = []  # (t_s, geometric gap) over the rate window
+        self._range_rate = 0.0  # d(gap)/dt (m/s; negative: closing)
 
     def step(self, obs: Observation) -> Command:
         odo = obs.odometry
-        out = self.engine.step(obs.image, obs.t_s, odo.pose_odom)
+        out = self.engine.step(obs.image, obs.t_s, odo.pose_odom, (odo.speed_mps, odo.yaw_rate_radps))
         self.last_output = out
         v = float(odo.speed_mps) if np.isfinite(odo.speed_mps) else 0.0
         yaw_rate = float(odo.yaw_rate_radps) if np.isfinite(odo.yaw_rate_radps) else 0.0
-        seen = out.waypoints is not None and out.mask_cells > 0
+        waypoints = self._waypoints(out, obs)
+        seen = waypoints is not None and out.mask_cells > 0
         if seen:
             self.last_seen_t = obs.t_s
-        if out.waypoints is None:
+        if waypoints is None:
             self.interventions["fault"] += 1
             return self._slow_down(v)
-        cmd = self.follower.command(out.waypoints, v, yaw_rate)
+        cmd = self.follower.command(waypoints, v, yaw_rate)
         if self.sup.enabled:
             lost_for = obs.t_s - (self.last_seen_t if self.last_seen_t is not None else obs.t_s)
-            if not seen and lost_for > self.sup.lost_after_s:
+            close = self.last_gap_m is not None and self.last_gap_m < self.sup.lost_close_gap_m
+            if not seen and (lost_for > self.sup.lost_after_s or close):
                 self.interventions["lead_lost"] += 1
-                return self._slow_down(v)
-            cmd = self._guard(cmd, out, v)
+                return self._slow_down(v, self.sup.lost_close_decel_mps2 if close else self.sup.lost_decel_mps2)
+            cmd = self._guard(cmd, out, v, obs.t_s)
         self.last_cmd = cmd
         return cmd
 
-    def _slow_down(self, v: float) -> Command:
-        a = -self.sup.lost_decel_mps2 if v > 0.05 else -1.0
+    def _waypoints(self, out: EngineOutput, obs: Observation) -> np.ndarray | None:
+        """The plan to follow, None on a fault (the multi-stage agent plans here from the explicit outputs)."""
+        return out.waypoints
+
+    def _slow_down(self, v: float, decel_mps2: float | None = None) -> Command:
+        a = -(decel_mps2 or self.sup.lost_decel_mps2) if v > 0.05 else -1.0
         self.last_cmd = Command(accel_mps2=a, steer_rad=self.last_cmd.steer_rad)
         return self.last_cmd
 
-    def _guard(self, cmd: Command, out: EngineOutput, v: float) -> Command:
-        """Brake if the predicted gap or time-to-collision is below the limits."""
+    def _geometric_gap(self, out: EngineOutput, t_s: float) -> float | None:
+        """Bumper gap from where the lifted mask meets the road; updates the smoothed range rate."""
+        if out.keep is None or self._ground_x is None or out.keep.shape != self._ground_x.shape:
+            return None
+        hits = self._ground_x[out.keep]
+        hits = hits[np.isfinite(hits)]
+        if hits.size == 0:
+            self._ranges.clear()
+            self._range_rate = 0.0
+            return None
+        gap = float(hits.min()) - EGO_CAR.front_bumper_x_m
+        self._ranges = [r for r in self._ranges if t_s - self.sup.range_rate_window_s <= r[0] < t_s] + [(t_s, gap)]
+        t = np.array([r[0] for r in self._ranges])
+        if t[-1] - t[0] >= 0.5 * self.sup.range_rate_window_s:
+            self._range_rate = float(np.polyfit(t - t[-1], [r[1] for r in self._ranges], 1)[0])
+        return gap
+
+    def _guard(self, cmd: Command, out: EngineOutput, v: float, t_s: float = 0.0) -> Command:
+        """Brake if the gap or the time-to-collision is below the limits."""
         x, y, _ = out.lead_pose
         gap = float(np.hypot(x, y)) - LEAD_CAR.rear_overhang_m - EGO_CAR.front_bumper_x_m
         closing = v - max(out.lead_speed_mps, 0.0)
+        geo = self._geometric_gap(out, t_s)
+        if geo is not None:
+            gap = min(gap, geo)
+            closing = max(closing, -self._range_rate)
+        self.last_gap_m = gap
         ttc = gap / closing if closing > 0.1 else np.inf
         if gap < self.sup.min_gap_m or ttc < self.sup.min_ttc_s:
             need = -closing * closing / (2 * max(gap - 0.5, 0.1)) if closing > 0 else -1.5
@@ -88,11 +134,44 @@ class E2EAgent:
         return cmd
 
 
-def load_e2e_agent(checkpoint, name: str = "e2e", device="cpu", supervisor: bool = True) -> E2EAgent:
+def load_e2e_agent(checkpoint, name: str = "e2e", device="cpu", supervisor: bool = True, backend: str = "torch",
+                   onnx_dir=None) -> E2EAgent:
+    """The agent of a checkpoint. ``backend``: ``torch`` (fp32 on the CPU: at batch 1 bf16 autocast
+    measured slower there, BENCHMARKS.md; autocast on CUDA) or ``onnxruntime``: the ONNX export in
+    ``onnx_dir`` (exported there first when it holds none; a temporary directory when None), on the
+    CPU whatever ``device`` says."""
+    sup = SupervisorConfig(enabled=supervisor)
+    if backend == "onnxruntime":
+        from ..runtime.export import OrtBackend, ensure_onnx
+
+        return E2EAgent(OrtBackend(ensure_onnx(checkpoint, onnx_dir)), name=name, supervisor=sup)
+    if backend != "torch":
+        from ..errors import FisheyeFollowError
+
+        raise FisheyeFollowError(f"unknown backend {backend!r}; known: torch, onnxruntime")
     from ..model.train import autocast_dtype, load_checkpoint
 
     import torch
 
     net, ckpt = load_checkpoint(checkpoint, device)
-    amp = autocast_dtype("auto", torch.device(device))
-    return E2EAgent(net, name=name, device=device, amp_dtype=amp, supervisor=SupervisorConfig(enabled=supervisor))
+    dev = torch.device(device)
+    amp = autocast_dtype("auto", dev) if dev.type == "cuda" else None
+    return E2EAgent(net, name=name, device=device, amp_dtype=amp, supervisor=sup)
+
+
+def _mask_ground_range(cfg, clearance_m: float = 0.0) -> np.ndarray | None:
+    """``(Hf, Wf)`` forward distance (m, ego frame) at which each feature cell's ray meets the plane
+    ``clearance_m`` above the road (NaN for rays at or above the horizon, or outside the lens)."""
+    from ..camera.default import default_rig
+
+    w, h = cfg.image_size
+    rig = default_rig().resized(w, h)
+    rays, valid = rig.pixel_grid_rays_vehicle(cfg.feature_stride)
+    rays = np.asarray(rays, np.float64)
+    cam = rig.mount.position_vehicle_m
+    with np.errstate(invalid="ignore", divide="ignore"):
+        t = -(cam[2] - clearance_m) / rays[..., 2]
+    x = cam[0] + t * rays[..., 0]
+    x[~np.asarray(valid, bool) | ~(rays[..., 2] < -1e-3)] = np.nan
+    return x
+

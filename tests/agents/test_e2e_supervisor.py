@@ -1,0 +1,64 @@
+"""The e2e agent's safety supervisor: the camera-geometry range and when it brakes."""
+
+import numpy as np
+import torch
+
+from fisheye_follow.agents.e2e import E2EAgent, SupervisorConfig, _mask_ground_range
+from fisheye_follow.camera import default_rig
+from fisheye_follow.model.network import FollowNet
+from fisheye_follow.runtime.engine import EngineOutput
+from fisheye_follow.sim.vehicle_dynamics import Command
+
+
+def test_ground_range_grows_towards_the_horizon_and_is_nan_above_it(tiny_config):
+    cfg = tiny_config().model
+    x = _mask_ground_range(cfg)
+    col = x[:, x.shape[1] // 2]
+    below = col[np.isfinite(col)]
+    assert np.isnan(col[0]) and below.size > 3
+    assert np.all(np.diff(below) < 0)  # lower rows meet the road nearer
+    raised = _mask_ground_range(cfg, clearance_m=0.2)[:, x.shape[1] // 2]
+    assert np.all(raised[np.isfinite(col)] < below)  # the plane under the bumper is met sooner
+
+
+def _agent(tiny_config):
+    torch.manual_seed(0)
+    return E2EAgent(FollowNet(tiny_config().model, default_rig()), supervisor=SupervisorConfig())
+
+
+def _out(agent, row, lead_x=12.0, lead_v=4.0):
+    keep = np.zeros(agent._ground_x.shape, bool)
+    keep[row, keep.shape[1] // 2] = True
+    return EngineOutput(np.zeros((10, 2)), np.array([lead_x, 0.0, 0.0]), lead_v, 1, keep=keep)
+
+
+def test_geometric_range_overrules_a_network_that_sees_the_lead_too_far(tiny_config):
+    agent = _agent(tiny_config)
+    col = agent._ground_x[:, agent._ground_x.shape[1] // 2]
+    rows = np.flatnonzero(np.isfinite(col))
+    near = rows[-1]  # the lowest row: the lead's bumper about a metre ahead
+    cruise = Command(accel_mps2=0.5, steer_rad=0.0)
+    # far and steady: the network's 12 m and a matching geometric range leave the plan alone
+    far = rows[0]
+    for k in range(10):
+        assert agent._guard(cruise, _out(agent, far), v=4.0, t_s=0.05 * k).accel_mps2 == 0.5
+    # the mask drops to the bottom of the image while the network still says 12 m: brake
+    cmd = agent._guard(cruise, _out(agent, near), v=4.0, t_s=0.6)
+    assert cmd.accel_mps2 <= -1.0 and agent.interventions["ttc_or_gap"] == 1
+    assert agent.last_gap_m < 2.0
+
+
+def test_closing_fast_on_the_geometric_range_brakes_before_the_gap_limit(tiny_config):
+    agent = _agent(tiny_config)
+    col = agent._ground_x[:, agent._ground_x.shape[1] // 2]
+    rows = np.flatnonzero(np.isfinite(col) & (col - 3.6 > 2.5) & (col - 3.6 < 12.0))
+    cruise = Command(accel_mps2=0.0, steer_rad=0.0)
+    assert len(rows) >= 3
+    # the lead's image moves down a row every 0.15 s: the range shrinks by metres per second while
+    # the network still reports the lead at 15 m and as fast as the ego
+    seq = [r for r in rows for _ in range(3)]
+    cmds = [agent._guard(cruise, _out(agent, r, lead_x=15.0, lead_v=4.0), v=4.0, t_s=0.05 * i)
+            for i, r in enumerate(seq)]
+    assert agent._range_rate < -2.0
+    assert cmds[-1].accel_mps2 < -1.0
+    assert agent.last_gap_m > SupervisorConfig().min_gap_m  # the time-to-collision, not the gap, fired
