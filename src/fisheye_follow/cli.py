@@ -126,24 +126,97 @@ def _cmd_train(args) -> int:
     return 0
 
 
+def _cmd_train_planner(args) -> int:
+    import json
+
+    from .agents.planner import train_planner
+
+    m = train_planner(args.data, args.out, steps=args.steps, draws=args.draws, seed=args.seed)
+    print(json.dumps(m, indent=2))
+    print(f"planner: {args.out}")
+    return 0
+
+
+#: the agents that run a network (the multi-stage baseline: its perception network)
+NETWORK_AGENTS = ("e2e", "no-mask", "fixed-interval", "single-frame", "multi-stage")
+
+
+def _onnx_dir(args, agent: str):
+    """The export directory for ``--backend onnxruntime`` (exported once here, into a temporary
+    directory when ``--onnx`` is not given), None for the PyTorch backend."""
+    if args.backend == "torch":
+        return None
+    if agent not in NETWORK_AGENTS:
+        raise FisheyeFollowError(f"--backend {args.backend} runs the network of an agent; agent {agent!r} has none")
+    if args.checkpoint is None:
+        raise FisheyeFollowError(f"--backend {args.backend} needs --checkpoint")
+    from .runtime.export import ensure_onnx
+
+    d = ensure_onnx(args.checkpoint, args.onnx)
+    print(f"onnxruntime backend: {d}")
+    return d
+
+
 def _cmd_evaluate(args) -> int:
     from .eval.benchmark import SUITES, evaluate, make_agent
 
     if args.suite not in SUITES:
         raise FisheyeFollowError(f"unknown suite {args.suite!r}; known: {sorted(SUITES)}")
     scenarios = args.scenarios or SUITES[args.suite]
-    make_agent(args.agent, args.checkpoint)  # fail early on a bad agent or checkpoint
-    result = evaluate(lambda: make_agent(args.agent, args.checkpoint, not args.no_supervisor), scenarios,
-                      args.seeds, args.out)
+    onnx_dir = _onnx_dir(args, args.agent)
+    make_agent(args.agent, args.checkpoint, backend=args.backend, onnx_dir=onnx_dir)  # fail early on a bad agent
+    result = evaluate(lambda: make_agent(args.agent, args.checkpoint, not args.no_supervisor, args.backend, onnx_dir),
+                      scenarios, args.seeds, args.out)
     print((Path(args.out) / "tables.md").read_text())
     print(f"results: {Path(args.out) / 'results.json'}")
     return 0 if all(r["collision"] is None for r in result["runs"]) else 1
 
 
+def _cmd_compare(args) -> int:
+    from .eval.report import compare_runs
+
+    md, page = compare_runs(args.runs, args.out)
+    print(md)
+    print(f"report: {page}")
+    return 0
+
+
 def _cmd_demo(args) -> int:
     from .viz.demo import run_demo
 
-    return run_demo(args.out)
+    from .model.shipped import shipped_checkpoint
+
+    if args.agent == "expert":
+        if args.backend != "torch":
+            raise FisheyeFollowError(f"demo --backend {args.backend}: the expert has no network")
+        return run_demo(args.out, agent="expert")
+    if args.checkpoint is None:
+        args.checkpoint = shipped_checkpoint()
+    return run_demo(args.out, agent=args.agent, checkpoint=args.checkpoint, backend=args.backend,
+                    onnx_dir=_onnx_dir(args, args.agent))
+
+
+def _cmd_export(args) -> int:
+    from .runtime.export import export_onnx, parity_table
+
+    if not args.checkpoint.exists():
+        raise FisheyeFollowError(f"{args.checkpoint}: checkpoint not found")
+    report = export_onnx(args.checkpoint, args.out, n_frames=args.frames, scenario=args.scenario,
+                         opset=args.opset)
+    print(parity_table(report))
+    print(f"\nwrote {args.out / 'frame_encoder.onnx'}, {args.out / 'fusion_planner.onnx'}, {args.out / 'export.json'}")
+    if not report["ok"]:
+        print("ONNX and PyTorch differ beyond the tolerance", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _add_backend_args(p) -> None:
+    p.add_argument("--backend", choices=["torch", "onnxruntime"], default="torch",
+                   help="run the network on PyTorch or on onnxruntime (the ONNX export)")
+    p.add_argument("--onnx", type=Path, default=None,
+                   help="export directory for --backend onnxruntime (exported there when empty; default: a "
+                        "temporary one)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -193,19 +266,47 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--eval-clips", type=int, default=40, help="test clips of each open-loop evaluation")
     p.set_defaults(func=_cmd_train)
 
+    p = sub.add_parser("train-planner", help="train the multi-stage baseline's planner (explicit lead state in, "
+                                             "waypoints out) on a dataset's labels")
+    p.add_argument("--data", type=Path, required=True)
+    p.add_argument("--out", type=Path, required=True, help="the planner file (.pt) to write")
+    p.add_argument("--steps", type=int, default=3000)
+    p.add_argument("--draws", type=int, default=3, help="simulated perception-noise sequences per episode")
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(func=_cmd_train_planner)
+
     p = sub.add_parser("evaluate", help="closed-loop benchmark of an agent on a scenario suite")
-    p.add_argument("--agent", required=True, help="expert, expert-plan, e2e, no-mask, fixed-interval, single-frame")
+    p.add_argument("--agent", required=True,
+                   help="expert, expert-plan, rule-based, e2e, no-mask, fixed-interval, single-frame")
     p.add_argument("--checkpoint", type=Path, default=None)
     p.add_argument("--suite", default="paper")
     p.add_argument("--scenarios", nargs="*", default=None, help="a subset of the suite's scenarios")
     p.add_argument("--seeds", type=int, default=3)
     p.add_argument("--out", type=Path, required=True)
     p.add_argument("--no-supervisor", action="store_true", help="e2e agents without the safety supervisor")
+    p.add_argument("--video-s", type=float, default=20.0, help="seconds of video per scenario (seed 0); 0: none")
+    _add_backend_args(p)
     p.set_defaults(func=_cmd_evaluate)
+
+    p = sub.add_parser("compare", help="several benchmark runs (evaluate --out DIRs) in one table and page")
+    p.add_argument("runs", nargs="+", type=Path, help="directories written by `fisheye-follow evaluate`")
+    p.add_argument("--out", type=Path, default=Path("out/compare"))
+    p.set_defaults(func=_cmd_compare)
 
     p = sub.add_parser("demo", help="the main job: closed-loop following in the simulator, with a report")
     p.add_argument("--out", type=Path, default=Path("out/demo"))
+    p.add_argument("--agent", default="e2e", help="e2e (default) or any evaluate agent, e.g. expert")
+    p.add_argument("--checkpoint", type=Path, default=None, help="default: the checkpoint shipped in the package")
+    _add_backend_args(p)
     p.set_defaults(func=_cmd_demo)
+
+    p = sub.add_parser("export", help="export the network to ONNX and check it against PyTorch")
+    p.add_argument("--checkpoint", type=Path, required=True)
+    p.add_argument("--out", type=Path, required=True, help="directory for the .onnx files and export.json")
+    p.add_argument("--frames", type=int, default=12, help="simulator frames to record the check inputs on")
+    p.add_argument("--scenario", default="route", help="the scenario those frames come from")
+    p.add_argument("--opset", type=int, default=17, help="ONNX opset (16 or later: grid_sample)")
+    p.set_defaults(func=_cmd_export)
     return parser
 
 

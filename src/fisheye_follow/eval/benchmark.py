@@ -24,7 +24,9 @@ ACCEL = ("accel_10_20", "accel_0_20")
 WEATHER = ("route", "route_dusk", "route_night", "route_rain")
 
 
-def make_agent(name: str, checkpoint=None, supervisor: bool = True):
+def make_agent(name: str, checkpoint=None, supervisor: bool = True, backend: str = "torch", onnx_dir=None,
+               planner=None):
+    """An agent by name; the e2e agents run their network on ``backend`` (torch or onnxruntime)."""
     from ..agents.expert import ExpertAgent, ExpertPlanFollower
     from ..errors import FisheyeFollowError
 
@@ -32,19 +34,41 @@ def make_agent(name: str, checkpoint=None, supervisor: bool = True):
         return ExpertAgent()
     if name == "expert-plan":
         return ExpertPlanFollower()
+    if name == "rule-based":
+        from ..agents.rule_based import RuleBasedAgent
+
+        return RuleBasedAgent()
+    if name == "e2e" and checkpoint is None:
+        from ..model.shipped import shipped_checkpoint
+
+        checkpoint = shipped_checkpoint()
     if name in ("e2e", "no-mask", "fixed-interval", "single-frame"):
         if checkpoint is None:
-            raise FisheyeFollowError(f"agent {name} needs --checkpoint")
+            raise FisheyeFollowError(f"agent {name} needs --checkpoint (its own trained network)")
         from ..agents.e2e import load_e2e_agent
 
-        return load_e2e_agent(checkpoint, name=name, supervisor=supervisor)
-    raise FisheyeFollowError(f"unknown agent {name!r}; known: expert, expert-plan, e2e, no-mask, fixed-interval, "
-                             "single-frame")
+        return load_e2e_agent(checkpoint, name=name, supervisor=supervisor, backend=backend, onnx_dir=onnx_dir)
+    if name == "multi-stage":  # checkpoint: the perception network; the planner: the shipped one by default
+        if checkpoint is None:
+            from ..model.shipped import shipped_checkpoint
+
+            checkpoint = shipped_checkpoint()  # its lead pose and speed heads are the perception stage
+        from ..agents.multi_stage import load_multi_stage_agent
+
+        return load_multi_stage_agent(checkpoint, planner, name=name, supervisor=supervisor, backend=backend,
+                                      onnx_dir=onnx_dir)
+    raise FisheyeFollowError(f"unknown agent {name!r}; known: expert, expert-plan, rule-based, e2e, no-mask, "
+                             "fixed-interval, single-frame, multi-stage")
 
 
-def evaluate(agent_factory, scenarios, seeds: int, out_dir, progress: bool = True, plots: bool = True) -> dict:
-    """Run ``agent_factory()`` on every scenario and seed; write results.json and the pictures."""
+def evaluate(agent_factory, scenarios, seeds: int, out_dir, progress: bool = True, plots: bool = True,
+             video_s: float = 20.0) -> dict:
+    """Run ``agent_factory()`` on every scenario and seed; write results.json, tables.md, the
+    pictures and videos of seed 0 (``video_s`` seconds each; 0 for none) and index.html."""
     from tqdm import tqdm
+
+    from ..viz.episode_video import EpisodeVideo
+    from .report import write_report
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -55,7 +79,13 @@ def evaluate(agent_factory, scenarios, seeds: int, out_dir, progress: bool = Tru
             for seed in range(seeds):
                 agent = agent_factory()
                 agent_name = agent.name
-                res = run_episode(agent, name, seed, progress=False)
+                video = None
+                if plots and seed == 0 and video_s > 0:
+                    video = EpisodeVideo(out / f"{name}.mp4", agent, max_s=video_s)
+                res = run_episode(agent, name, seed, render=True if video else None, frame_callback=video,
+                                  progress=False)
+                if video:
+                    video.close()
                 entry = {"scenario": name, "seed": seed, **res.metrics.as_dict(),
                          "rt_median_ms": float(np.median(res.response_time_s) * 1e3),
                          "rt_p99_ms": float(np.percentile(res.response_time_s, 99) * 1e3)}
@@ -71,6 +101,8 @@ def evaluate(agent_factory, scenarios, seeds: int, out_dir, progress: bool = Tru
               "runs": runs, "mean_over_seeds": summary}
     (out / "results.json").write_text(json.dumps(result, indent=2, default=float))
     (out / "tables.md").write_text(tables_markdown({agent_name: summary}))
+    if plots:
+        write_report(out)
     return result
 
 

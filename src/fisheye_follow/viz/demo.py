@@ -1,53 +1,44 @@
 """`fisheye-follow demo`: the project's main job.
 
-Runs closed-loop following in the simulator on the paper's route and the braking scenario, prints
-the following-error table and writes trajectory and error plots and a fisheye video per scenario.
-Until the trained end-to-end checkpoint ships (the model issue), the agent is the privileged
-expert — the upper bound the camera-only network is measured against.
+Drives the shipped end-to-end checkpoint (camera only: images, timestamps, odometry) closed loop in
+the simulator on the paper's route and the braking scenario, prints the paper-style tables and
+writes the benchmark report: trajectory and error plots, a video per scenario with the mask, the
+sampled history frames, the planned waypoints and the BEV features, and ``index.html``.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from ..agents.expert import ExpertAgent
-from ..eval.closed_loop import run_episode
-from ..eval.plots import plot_time_series, plot_trajectories
-from .frames import VideoWriter, depth_colour, grid, label, mask_overlay
-
 DEMO_SCENARIOS = ("route", "brake_3.5")
 
 
-def run_demo(out_dir, scenarios=DEMO_SCENARIOS, seed: int = 0, video_s: float = 30.0) -> int:
+def run_demo(out_dir, scenarios=DEMO_SCENARIOS, seed_count: int = 1, video_s: float = 30.0, agent: str = "e2e",
+             checkpoint=None, backend: str = "torch", onnx_dir=None) -> int:
+    """Run ``agent`` (default: e2e on the shipped checkpoint) on ``scenarios``; returns the exit code
+    (1 when anything collided)."""
+    from ..eval.benchmark import evaluate, make_agent
+    from ..model.shipped import shipped_checkpoint
+
+    if agent != "expert" and checkpoint is None:
+        checkpoint = shipped_checkpoint()
+
+    def factory():
+        return make_agent(agent, checkpoint, backend=backend, onnx_dir=onnx_dir)
+
+    factory()  # fail early on a bad checkpoint
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    rows = []
-    for name in scenarios:
-        agent = ExpertAgent()
-        video = VideoWriter(out / f"{name}.mp4")
-        n_video = int(video_s / 0.05)
-
-        def on_frame(sim, obs, info, video=video, name=name):
-            if sim.steps <= n_video and info.frame is not None:
-                f = info.frame
-                video.write(grid([[label(f.rgb, f"{name} t={sim.t:.1f}s v={info.ego.v_mps:.1f} m/s "
-                                         f"gap={info.gap_m:.1f} m"), depth_colour(f.depth_m),
-                                   mask_overlay(f.rgb, f.lead_mask)]]))
-
-        res = run_episode(agent, name, seed, render=True, frame_callback=on_frame, progress=True)
-        video.close()
-        plot_trajectories(res, out / f"{name}_trajectory.png")
-        plot_time_series(res, out / f"{name}_errors.png")
-        m = res.metrics
-        rows.append((name, m))
+    result = evaluate(factory, list(scenarios), seed_count, out, video_s=video_s)
     lines = ["| scenario | avg long (m) | max long (m) | avg lat (m) | max lat (m) | UJ/km | PBD (m) | collision |",
              "|---|---|---|---|---|---|---|---|"]
-    for name, m in rows:
-        pbd = "-" if m.pbd_m is None else f"{m.pbd_m:.2f}"
-        lines.append(f"| {name} | {m.avg_long_m:.2f} | {m.max_long_m:.2f} | {m.avg_lat_m:.2f} | {m.max_lat_m:.2f} "
-                     f"| {m.uj_per_km:.1f} | {pbd} | {m.collision or 'none'} |")
+    for r in result["runs"]:
+        pbd = "-" if r["pbd_m"] is None else f"{r['pbd_m']:.2f}"
+        lines.append(f"| {r['scenario']} | {r['avg_long_m']:.2f} | {r['max_long_m']:.2f} | {r['avg_lat_m']:.2f} | "
+                     f"{r['max_lat_m']:.2f} | {r['uj_per_km']:.1f} | {pbd} | {r['collision'] or 'none'} |")
     table = "\n".join(lines)
-    (out / "results.md").write_text("# Demo: expert closed loop\n\n" + table + "\n")
+    head = f"# Demo: {result['agent']} closed loop" + (f" ({checkpoint})" if checkpoint else "")
+    (out / "results.md").write_text(head + "\n\n" + table + "\n")
     print(table)
-    print(f"\nreport: {out.resolve()} (results.md, *_trajectory.png, *_errors.png, *.mp4)")
-    return 0
+    print(f"\nreport: {(out / 'index.html').resolve()} (results.md, tables.md, *_trajectory.png, *_errors.png, "
+          "*.mp4)")
+    return 0 if all(r["collision"] is None for r in result["runs"]) else 1

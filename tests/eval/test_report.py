@@ -1,0 +1,92 @@
+"""The benchmark report: built from a real (short) run, opened in headless Chromium."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+from fisheye_follow.cli import main
+from fisheye_follow.eval.report import compare_runs, markdown_tables_to_html, write_report
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+
+
+def test_markdown_tables_become_html_tables():
+    md = "## Table I\n\n| agent | avg |\n|---|---|\n| e2e | 0.10 |\n| <x> | 1 |\n\ntext"
+    out = markdown_tables_to_html(md)
+    assert out.count("<table>") == 1 and "<h3>Table I</h3>" in out
+    assert "<th>agent</th>" in out and "<td>0.10</td>" in out and "---" not in out
+    assert "&lt;x&gt;" in out and "<p>text</p>" in out
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory):
+    """The benchmark runner on one scenario (the expert, with its pictures and video)."""
+    from fisheye_follow.agents.expert import ExpertAgent
+    from fisheye_follow.eval.benchmark import evaluate
+
+    out = tmp_path_factory.mktemp("bench")
+    evaluate(ExpertAgent, ["brake_3.5"], 1, out, progress=False, video_s=2.0)
+    return out
+
+
+def test_evaluate_writes_results_tables_pictures_video_and_report(short_run):
+    res = json.loads((short_run / "results.json").read_text())
+    assert res["agent"] == "expert" and res["runs"][0]["collision"] is None
+    for f in ("tables.md", "brake_3.5_trajectory.png", "brake_3.5_errors.png", "brake_3.5.mp4", "index.html"):
+        assert (short_run / f).stat().st_size > 1000, f
+    import cv2
+
+    cap = cv2.VideoCapture(str(short_run / "brake_3.5.mp4"))
+    n = int(cap.get(cv2.CAP_PROP_FRAME_COUNT))
+    ok, frame = cap.read()
+    assert ok and n == 40  # 2 s at 20 Hz
+    assert frame.shape[:2] == (224, 3 * 384 + 2 * 2)  # three camera-size panels side by side
+    page = (short_run / "index.html").read_text()
+    assert "Table III: braking" in page and 'src="brake_3.5_trajectory.png"' in page and "brake_3.5.mp4" in page
+
+
+def _open_in_chromium(page, tmp_path):
+    if CHROMIUM is None:
+        if os.environ.get("FF_REQUIRE_BROWSER"):
+            pytest.fail("chromium is not installed (CI installs Debian's chromium package)")
+        pytest.skip("chromium not installed (apt-get install chromium)")
+    cmd = [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+           "--disable-background-networking", "--disable-component-update", "--disable-sync",
+           f"--user-data-dir={tmp_path / 'profile'}", "--allow-file-access-from-files",
+           "--virtual-time-budget=5000", "--dump-dom", page.resolve().as_uri()]
+    dom = subprocess.run(cmd, capture_output=True, text=True, timeout=90).stdout
+    shot = tmp_path / "shot.png"
+    subprocess.run(cmd[:-2] + [f"--screenshot={shot}", "--window-size=1200,1600", page.resolve().as_uri()],
+                   capture_output=True, timeout=90)
+    return dom, shot
+
+
+def test_report_opens_in_a_real_browser_with_every_picture_decoded(short_run, tmp_path):
+    dom, shot = _open_in_chromium(write_report(short_run), tmp_path)
+    m = re.search(r'data-images-loaded="(\d+)/(\d+)"', dom)
+    assert m, dom[:500]
+    loaded, total = int(m.group(1)), int(m.group(2))
+    assert total == 2 and loaded == total
+    assert "Table I: following errors" in dom and "<video" in dom
+    import cv2
+
+    img = cv2.imread(str(shot))
+    assert img is not None and img.shape[0] > 500
+    assert np.std(img) > 10  # not a blank page
+
+
+def test_compare_puts_agents_in_one_table_and_the_cli_reports_missing_runs(short_run, tmp_path, capsys):
+    md, page = compare_runs([short_run, short_run], tmp_path / "cmp")
+    assert md.count("| expert |") >= 1 and "| expert (" in md
+    assert page.is_file() and "index.html" in page.read_text()
+    assert main(["compare", str(short_run), "--out", str(tmp_path / "cmp2")]) == 0
+    assert "Table I" in capsys.readouterr().out
+    assert main(["compare", str(tmp_path / "nothing"), "--out", str(tmp_path / "cmp3")]) == 2
+    assert "no results.json" in capsys.readouterr().err
