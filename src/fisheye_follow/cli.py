@@ -172,6 +172,14 @@ def _cmd_evaluate(args) -> int:
     return 0 if all(r["collision"] is None for r in result["runs"]) else 1
 
 
+def _cmd_release(args) -> int:
+    from .model.train import release_weights
+
+    out = release_weights(args.checkpoint, args.out)
+    print(f"{out}: {out.stat().st_size / 2**20:.1f} MiB (fp16 weights, config, step)")
+    return 0
+
+
 def _cmd_compare(args) -> int:
     from .eval.report import compare_runs
 
@@ -287,6 +295,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--video-s", type=float, default=20.0, help="seconds of video per scenario (seed 0); 0: none")
     _add_backend_args(p)
     p.set_defaults(func=_cmd_evaluate)
+
+    p = sub.add_parser("release", help="a checkpoint's weights as fp16 without optimiser state (the shipped file)")
+    p.add_argument("--checkpoint", type=Path, required=True)
+    p.add_argument("--out", type=Path, required=True)
+    p.set_defaults(func=_cmd_release)
 
     p = sub.add_parser("compare", help="several benchmark runs (evaluate --out DIRs) in one table and page")
     p.add_argument("runs", nargs="+", type=Path, help="directories written by `fisheye-follow evaluate`")

@@ -114,8 +114,11 @@ def test_multi_stage_agent_drives_a_few_steps(perception_only):
     assert len(agent.trail) == 0 and agent.interventions["fault"] == 0
 
 
-def test_make_agent_needs_the_perception_checkpoint():
+def test_make_agent_defaults_to_the_shipped_perception_and_rejects_a_missing_one(tmp_path):
     from fisheye_follow.eval.benchmark import make_agent
+    from fisheye_follow.model.shipped import SHIPPED_CHECKPOINT
 
+    agent = make_agent("multi-stage")
+    assert isinstance(agent, MultiStageAgent) and SHIPPED_CHECKPOINT.is_file()
     with pytest.raises(FisheyeFollowError, match="checkpoint"):
-        make_agent("multi-stage")
+        make_agent("multi-stage", tmp_path / "missing.pt")

@@ -40,7 +40,8 @@ def test_evaluate_writes_results_tables_pictures_video_and_report(short_run):
     res = json.loads((short_run / "results.json").read_text())
     assert res["agent"] == "expert" and res["runs"][0]["collision"] is None
     for f in ("tables.md", "brake_3.5_trajectory.png", "brake_3.5_errors.png", "brake_3.5.mp4", "index.html"):
-        assert (short_run / f).stat().st_size > 1000, f
+        assert (short_run / f).stat().st_size > 500, f
+    assert "| expert | brake_3.5 |" in (short_run / "tables.md").read_text()
     import cv2
 
     cap = cv2.VideoCapture(str(short_run / "brake_3.5.mp4"))

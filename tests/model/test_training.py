@@ -112,3 +112,21 @@ def test_init_from_and_train_only_train_just_the_named_parts(tiny_dataset, tiny_
     assert any(k.startswith("ego_motion_in") for k in sb)
     with pytest.raises(FisheyeFollowError, match="matches no parameter"):
         train(tiny_config(steps=1, train_only=["nothing"]), tiny_dataset, tmp_path / "bad", progress=False)
+
+
+def test_released_weights_are_fp16_and_load_back_within_rounding(tiny_dataset, tiny_config, tmp_path, capsys):
+    from fisheye_follow.cli import main
+
+    train(tiny_config(steps=1), tiny_dataset, tmp_path / "run", progress=False)
+    src, out = tmp_path / "run" / "checkpoint.pt", tmp_path / "weights.pt"
+    assert main(["release", "--checkpoint", str(src), "--out", str(out)]) == 0
+    raw = torch.load(out, weights_only=False)
+    assert "optimizer" not in raw and all(v.dtype == torch.float16 for v in raw["model"].values()
+                                          if v.is_floating_point())
+    a, _ = load_checkpoint(src)
+    b, _ = load_checkpoint(out)
+    for k, v in a.state_dict().items():
+        if v.is_floating_point():
+            assert torch.allclose(v, b.state_dict()[k], rtol=1e-3, atol=1e-4), k
+    assert out.stat().st_size < src.stat().st_size / 2
+    assert main(["release", "--checkpoint", str(tmp_path / "missing.pt"), "--out", str(out)]) == 2
