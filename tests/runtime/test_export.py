@@ -149,8 +149,8 @@ def test_cli_errors(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "nope.pt: checkpoint not found" in err and "Traceback" not in err
     assert not (tmp_path / "o").exists()
-    assert main(["demo", "--backend", "onnxruntime", "--out", str(tmp_path / "d")]) == 2
-    assert "needs --checkpoint" in capsys.readouterr().err
+    assert main(["demo", "--agent", "expert", "--backend", "onnxruntime", "--out", str(tmp_path / "d")]) == 2
+    assert "the expert has no network" in capsys.readouterr().err
     assert main(["evaluate", "--agent", "expert", "--backend", "onnxruntime", "--out", str(tmp_path / "e")]) == 2
     assert "agent 'expert' has none" in capsys.readouterr().err
     assert main(["evaluate", "--agent", "e2e", "--backend", "onnxruntime", "--checkpoint", str(tmp_path / "nope.pt"),

@@ -128,7 +128,11 @@ class EpisodeVideo:
             hist = [(self.thumbs[i][0], f"history t-{t_s - self.thumbs[i][1]:.2f}s")
                     for i in out.history_ids if i in self.thumbs and i != fid]
             second = _history_panel(hist or [(np.zeros_like(frame.rgb), "no history yet")], (w, h))
-            third = bev_panel(out.bev, engine.net.grid, (w, h), out.waypoints, out.lead_pose)
+            from ..model.geometry import BevGrid
+
+            m = engine.cfg  # the grid of the network's config (an onnxruntime engine has no torch net)
+            bev_grid = BevGrid(m.bev_x_m[0], m.bev_x_m[1], m.bev_y_m[0], m.bev_y_m[1], m.bev_cell_m)
+            third = bev_panel(out.bev, bev_grid, (w, h), out.waypoints, out.lead_pose)
             third = label(third, f"masked BEV, lead {out.mask_cells} cells")
         else:
             view = mask_overlay(frame.rgb, frame.lead_mask)
