@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..control.longitudinal import GapControllerGains, gap_policy_accel, jerk_limited
+from ..control.longitudinal import GapControllerGains, advance_gap, gap_policy_accel, jerk_limited
 from ..control.pure_pursuit import lookahead_m, pure_pursuit_steer, target_on_path
 from ..protocol import ACTUATOR_LIMITS, DT_S, EGO_CAR, FOLLOWING_POLICY, LEAD_CAR, N_WAYPOINTS, WAYPOINT_DT_S
 from ..sim.odometry import inverse_transform_points
@@ -126,13 +126,9 @@ class ExpertAgent:
             for _ in range(n_sub):
                 a_t, safety = gap_policy_accel(gap, v, v_l, a_l, FOLLOWING_POLICY, self.cfg.gains)
                 a_cmd = a_t if safety else jerk_limited(a_cmd, a_t, DT_S, self.cfg.gains.comfort_jerk_mps3)
-                v_new = max(0.0, v + a_cmd * DT_S)
-                ds = 0.5 * (v + v_new) * DT_S
-                v_l_new = max(0.0, v_l + a_l * DT_S)
-                gap += 0.5 * (v_l + v_l_new) * DT_S - ds
-                v, v_l, s = v_new, v_l_new, s + ds
                 # the lead's acceleration is assumed to fade (speed changes are short manoeuvres)
-                a_l = 0.0 if v_l == 0.0 else a_l * self._lead_accel_decay
+                v, v_l, a_l, gap, ds = advance_gap(v, v_l, a_l, gap, a_cmd, DT_S, self._lead_accel_decay)
+                s += ds
             dists.append(s)
         # place the distances along the path, measured from the ego's projection
         seg = np.linalg.norm(np.diff(path, axis=0), axis=1)

@@ -49,7 +49,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..control.longitudinal import GapControllerGains, gap_policy_accel, jerk_limited
+from ..control.longitudinal import GapControllerGains, advance_gap, gap_policy_accel, jerk_limited
 from ..control.mpc import FollowingMpc, MpcConfig
 from ..control.pure_pursuit import lookahead_m, pure_pursuit_steer, target_on_path
 from ..protocol import ACTUATOR_LIMITS, DT_S, EGO_CAR, FOLLOWING_POLICY, LEAD_CAR
@@ -456,12 +456,8 @@ class RuleBasedAgent:
                 a_t, safety = gap_policy_accel(gap, v, v_lead, a_lead, FOLLOWING_POLICY, self.cfg.gains)
                 a_cmd = a_t if (safety or a_t < a_cmd - 4.0) else jerk_limited(a_cmd, a_t, DT_S,
                                                                               self.cfg.gains.comfort_jerk_mps3)
-            v_new = max(0.0, v + a_cmd * DT_S)
-            ds = 0.5 * (v + v_new) * DT_S
-            v_l_new = max(0.0, v_lead + a_lead * DT_S)
-            gap += 0.5 * (v_lead + v_l_new) * DT_S - ds
-            v, v_lead, s = v_new, v_l_new, s + ds
-            a_lead = 0.0 if v_lead == 0.0 else a_lead * self._fade
+            v, v_lead, a_lead, gap, ds = advance_gap(v, v_lead, a_lead, gap, a_cmd, DT_S, self._fade)
+            s += ds
         s_ref, v_ref = np.asarray(ss) - ss[0], np.asarray(vs)
         a_ref = np.diff(v_ref) / mc.dt_s
         return s_ref, v_ref, a_ref

@@ -53,3 +53,16 @@ def jerk_limited(previous_accel: float, target_accel: float, dt_s: float, jerk_m
     """Move from the previous command towards the target at most ``jerk * dt``."""
     step = jerk_mps3 * dt_s
     return previous_accel + max(-step, min(step, target_accel - previous_accel))
+
+
+def advance_gap(v_mps: float, v_lead_mps: float, a_lead_mps2: float, gap_m: float, accel_mps2: float,
+                dt_s: float, lead_accel_fade: float) -> tuple[float, float, float, float, float]:
+    """One ``dt_s`` step of a gap roll-out: the ego at ``accel_mps2``, the lead at its acceleration
+    fading by ``lead_accel_fade`` per step (both stop at 0 m/s). Returns the new ``(v_mps,
+    v_lead_mps, a_lead_mps2, gap_m)`` and the distance the ego drove (m)."""
+    v_new = max(0.0, v_mps + accel_mps2 * dt_s)
+    ds = 0.5 * (v_mps + v_new) * dt_s
+    v_lead_new = max(0.0, v_lead_mps + a_lead_mps2 * dt_s)
+    gap = gap_m + 0.5 * (v_lead_mps + v_lead_new) * dt_s - ds
+    a_lead = 0.0 if v_lead_new == 0.0 else a_lead_mps2 * lead_accel_fade
+    return v_new, v_lead_new, a_lead, gap, ds
