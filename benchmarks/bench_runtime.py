@@ -21,6 +21,7 @@ lead-sized blob: 4 %), which gives the cache and the masked pooling a realistic 
 gets a lead 8 m ahead (a random network's own estimate is noise).
 
     .venv/bin/python benchmarks/bench_runtime.py [--quick] [--config configs/cpu.yaml] [--checkpoint C]
+        [--drive-backend torch|onnxruntime]
 """
 
 from __future__ import annotations
@@ -134,6 +135,8 @@ def main():
     ap.add_argument("--quick", action="store_true", help="30 timed frames and a 600-step drive")
     ap.add_argument("--steps", type=int, default=None, help="timed frames per pipeline (default 300, quick 30)")
     ap.add_argument("--drive-steps", type=int, default=None, help="memory drive (default 36000, quick 600)")
+    ap.add_argument("--drive-backend", choices=["torch", "onnxruntime"], default="torch",
+                    help="the engine's backend for the memory drive (onnxruntime: the same cache, half the time)")
     ap.add_argument("--warmup", type=int, default=5)
     ap.add_argument("--mask-fraction", type=float, default=0.04)
     ap.add_argument("--threads", type=int, default=None, help="torch and onnxruntime threads (default: torch's)")
@@ -208,7 +211,7 @@ def main():
         print(f"| {n} | {pct(times[n], 50):.1f} | {pct(times[n], 99):.1f} | {np.median(times[n]) / floor:.2f} |")
 
     # memory over a long drive
-    eng = StreamingEngine(net)
+    eng = StreamingEngine(net if args.drive_backend == "torch" else OrtBackend(tmp.name, threads=threads))
     marks = sorted({int(drive * f) for f in (0.01, 0.1, 0.25, 0.5, 0.75, 1.0)} - {0})
     rows, max_bytes, max_frames, rss0 = [], 0, 0, rss_mib()
     t0 = time.perf_counter()
@@ -219,7 +222,7 @@ def main():
         if k in marks:
             rows.append((k, len(eng.cache), eng.cache_bytes, max_frames, max_bytes, rss_mib()))
     wall = time.perf_counter() - t0
-    print(f"\n### Memory of the fp32 engine over a {drive}-step drive ({drive * FRAME_DT_S / 60:.1f} min at 20 Hz; "
+    print(f"\n### Memory of the fp32 engine ({args.drive_backend}) over a {drive}-step drive ({drive * FRAME_DT_S / 60:.1f} min at 20 Hz; "
           f"{wall:.0f} s wall; RSS before the drive {rss0:.0f} MiB)\n")
     print("| step | cached frames | cache_bytes | max cached frames so far | max cache_bytes so far | RSS (MiB) |")
     print("|---|---|---|---|---|---|")

@@ -72,7 +72,9 @@ def _cmd_generate(args) -> int:
     except ValueError:
         raise FisheyeFollowError(f"--shard must look like I/N (e.g. 0/4), got {args.shard!r}") from None
     cfg = GenerateConfig(frames=args.frames, frames_per_episode=args.frames_per_episode, seed=args.seed,
-                         image_size=tuple(args.size) if args.size else _default_size())
+                         image_size=tuple(args.size) if args.size else _default_size(),
+                         first_episode=args.first_episode, gap_offset_std_m=args.gap_offset_std,
+                         quiet_gap_m=args.quiet_gap)
     summary = generate_dataset(args.out, cfg, workers=args.workers, shard=(i, n))
     print(f"generated {summary['episodes_generated']} episodes ({summary['frames_generated']} frames) in "
           f"{summary['wall_s']:.0f} s = {summary['frames_per_s']:.1f} frames/s; "
@@ -166,7 +168,7 @@ def _cmd_evaluate(args) -> int:
     onnx_dir = _onnx_dir(args, args.agent)
     make_agent(args.agent, args.checkpoint, backend=args.backend, onnx_dir=onnx_dir)  # fail early on a bad agent
     result = evaluate(lambda: make_agent(args.agent, args.checkpoint, not args.no_supervisor, args.backend, onnx_dir),
-                      scenarios, args.seeds, args.out)
+                      scenarios, args.seeds, args.out, video_s=args.video_s)
     print((Path(args.out) / "tables.md").read_text())
     print(f"results: {Path(args.out) / 'results.json'}")
     return 0 if all(r["collision"] is None for r in result["runs"]) else 1
@@ -258,6 +260,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--shard", default="0/1", help="I/N: generate the episodes i with i %% N == I")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--size", type=int, nargs=2, metavar=("W", "H"), default=None, help="image size")
+    p.add_argument("--first-episode", type=int, default=0, help="the first episode id (to add episodes to a dataset)")
+    p.add_argument("--gap-offset-std", type=float, default=0.0,
+                   help="gap DART: std (m) of the slow gap offset the perturbed expert holds; 0: off")
+    p.add_argument("--quiet-gap", type=float, default=3.0, help="no perturbation below this gap (m)")
     p.set_defaults(func=_cmd_generate)
 
     p = sub.add_parser("dataset", help="check a dataset, or show its statistics and sample frames")

@@ -62,3 +62,25 @@ def test_closing_fast_on_the_geometric_range_brakes_before_the_gap_limit(tiny_co
     assert agent._range_rate < -2.0
     assert cmds[-1].accel_mps2 < -1.0
     assert agent.last_gap_m > SupervisorConfig().min_gap_m  # the time-to-collision, not the gap, fired
+
+
+def test_a_gap_below_the_headway_floor_is_braked_back_unless_it_opens(tiny_config):
+    sup = SupervisorConfig()
+    agent = _agent(tiny_config)
+    agent._ground_x = None  # the network's pose only
+    cruise = Command(accel_mps2=0.5, steer_rad=0.0)
+    v = 5.0
+    floor = sup.min_gap_m + sup.min_headway_s * v  # 3.5 m at 5 m/s
+    from fisheye_follow.protocol import EGO_CAR, LEAD_CAR
+
+    def at_gap(gap, lead_v):
+        x = gap + LEAD_CAR.rear_overhang_m + EGO_CAR.front_bumper_x_m
+        return EngineOutput(np.zeros((10, 2)), np.array([x, 0.0, 0.0]), lead_v, 1)
+
+    # 1 m inside the floor at the lead's speed (no time-to-collision): brake the deficit back
+    cmd = agent._guard(cruise, at_gap(floor - 1.0, v), v=v)
+    assert abs(cmd.accel_mps2 + sup.headway_decel_per_m * 1.0) < 1e-6
+    # the same gap while the lead pulls away at 1 m/s: the gap opens by itself, plan untouched
+    assert agent._guard(cruise, at_gap(floor - 1.0, v + 1.0), v=v).accel_mps2 == 0.5
+    # above the floor: untouched
+    assert agent._guard(cruise, at_gap(floor + 0.5, v), v=v).accel_mps2 == 0.5

@@ -76,3 +76,20 @@ def test_shards_partition_the_episodes():
     assert sorted(sum(parts, [])) == list(range(10)) and not set(parts[0]) & set(parts[1])
 
 
+
+
+def test_added_episodes_start_at_first_episode():
+    cfg = GenerateConfig(frames=30, frames_per_episode=10, first_episode=200)
+    assert sorted(sum((shard_ids(cfg, (i, 2)) for i in range(2)), [])) == [200, 201, 202]
+
+
+def test_gap_dart_moves_the_gap_and_leaves_the_clean_labels():
+    base = dict(frames=150, frames_per_episode=150, image_size=(128, 96), seed=5, quiet_gap_m=2.0)
+    plain = generate_episode(GenerateConfig(**base), 201)
+    dart = generate_episode(GenerateConfig(**base, gap_offset_std_m=4.0), 201)
+    assert plain.scenario == dart.scenario
+    # the same scenario and accel/steer noise, but the perturbed car holds other gaps
+    assert np.std(dart.e_long_m) > 1.5 * np.std(plain.e_long_m)
+    # executed = expert + perturbation; the label is always the expert's own plan and command
+    assert not np.allclose(dart.command_executed[:, 0], dart.command_expert[:, 0], atol=0.05)
+    assert np.all(dart.gap_m > 0.5)

@@ -91,3 +91,20 @@ def test_compare_puts_agents_in_one_table_and_the_cli_reports_missing_runs(short
     assert "Table I" in capsys.readouterr().out
     assert main(["compare", str(tmp_path / "nothing"), "--out", str(tmp_path / "cmp3")]) == 2
     assert "no results.json" in capsys.readouterr().err
+
+
+def test_the_evaluate_command_passes_its_options_to_the_runner(monkeypatch, tmp_path):
+    import fisheye_follow.eval.benchmark as bench
+
+    seen = {}
+
+    def fake_evaluate(make, scenarios, seeds, out, **kw):
+        seen.update(scenarios=scenarios, seeds=seeds, agent=make().name, **kw)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "tables.md").write_text("| t |\n")
+        return {"runs": [{"collision": None}]}
+
+    monkeypatch.setattr(bench, "evaluate", fake_evaluate)
+    assert main(["evaluate", "--agent", "expert", "--scenarios", "u_turn", "--seeds", "2", "--video-s", "0",
+                 "--out", str(tmp_path / "e")]) == 0
+    assert seen == {"scenarios": ["u_turn"], "seeds": 2, "agent": "expert", "video_s": 0.0}

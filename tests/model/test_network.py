@@ -143,3 +143,25 @@ def test_ego_motion_input_starts_neutral_and_then_steers_the_plan(tiny_config):
         assert (moved - ref).abs().max() > 1e-3
     with pytest.raises(ValueError, match="ego_motion"):
         net.fuse_and_plan(*args)
+
+
+def test_eval_mode_batches_the_frame_embeddings_with_the_same_result(make):
+    """Eval mode warps and embeds all history frames in one batch; per-frame calls give the same numbers."""
+    net, m = make()
+    torch.manual_seed(1)
+    for mod in net.modules():  # BatchNorm statistics that are not the identity
+        if isinstance(mod, torch.nn.BatchNorm2d):
+            mod.running_mean.uniform_(-0.5, 0.5)
+            mod.running_var.uniform_(0.5, 2.0)
+    b, shape = 2, (m.bev_channels, net.grid.nx, net.grid.ny)
+    bevs = [torch.rand(b, *shape) for _ in range(5)]  # current, 3 history, velocity
+    rels = [torch.tensor([[-1.0 * k, 0.1 * k, 0.05 * k]]).repeat(b, 1) for k in range(1, 5)]
+    args = (bevs[0], bevs[1:4], rels[:3], bevs[4], rels[3])
+    batched = net.fuse_and_plan(*args)
+    net.train()
+    for mod in net.modules():  # the per-frame (training) path with the same fixed normalisation
+        if isinstance(mod, torch.nn.BatchNorm2d):
+            mod.eval()
+    per_frame = net.fuse_and_plan(*args)
+    for k in ("poses", "speed", "waypoints"):
+        torch.testing.assert_close(batched[k], per_frame[k], rtol=1e-5, atol=1e-6)

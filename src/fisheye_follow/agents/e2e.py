@@ -2,7 +2,8 @@
 
 It sees only images, timestamps and odometry. The safety supervisor (beyond the paper, reported
 separately so the network's own performance stays visible) brakes when the lead's gap or
-time-to-collision falls below its limits, and slows the car to a stop when the lead is lost (no
+time-to-collision falls below its limits, or the gap below a speed-dependent floor (``min_gap_m +
+min_headway_s * v``) without opening, and slows the car to a stop when the lead is lost (no
 mask cells, or the engine reports a fault) for longer than ``lost_after_s`` — at once and hard
 when the lead was last seen close.
 
@@ -33,6 +34,8 @@ class SupervisorConfig:
     enabled: bool = True
     min_gap_m: float = 2.0
     min_ttc_s: float = 1.5
+    min_headway_s: float = 0.3  # below min_gap_m + this * v and not opening: brake the deficit back
+    headway_decel_per_m: float = 1.0  # m/s^2 of braking per metre below that floor
     lost_after_s: float = 0.5
     lost_decel_mps2: float = 2.5
     lost_close_gap_m: float = 4.0  # lost while last seen this close: brake at once, hard
@@ -125,12 +128,17 @@ class E2EAgent:
             closing = max(closing, -self._range_rate)
         self.last_gap_m = gap
         ttc = gap / closing if closing > 0.1 else np.inf
+        a = cmd.accel_mps2
         if gap < self.sup.min_gap_m or ttc < self.sup.min_ttc_s:
             need = -closing * closing / (2 * max(gap - 0.5, 0.1)) if closing > 0 else -1.5
-            a = max(ACTUATOR_LIMITS.accel_min_mps2, min(cmd.accel_mps2, need, -1.0))
-            if a < cmd.accel_mps2:
-                self.interventions["ttc_or_gap"] += 1
-                return Command(accel_mps2=a, steer_rad=cmd.steer_rad)
+            a = min(a, need, -1.0)
+        floor = self.sup.min_gap_m + self.sup.min_headway_s * v
+        if gap < floor and closing > -0.3:  # too close for the speed, and the gap is not opening
+            a = min(a, -self.sup.headway_decel_per_m * (floor - gap))
+        a = max(ACTUATOR_LIMITS.accel_min_mps2, a)
+        if a < cmd.accel_mps2:
+            self.interventions["ttc_or_gap"] += 1
+            return Command(accel_mps2=a, steer_rad=cmd.steer_rad)
         return cmd
 
 

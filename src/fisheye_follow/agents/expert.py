@@ -46,13 +46,36 @@ def _predict_pose(ego: VehicleState, delay_s: float) -> tuple[float, float, floa
     return ego.x_m + c * dx - s * dy, ego.y_m + s * dx + c * dy, ego.yaw_rad + dyaw
 
 
+def plan_distances_m(gap_m: float, v_mps: float, accel_cmd_mps2: float, v_lead_mps: float, a_lead_mps2: float,
+                     config: ExpertConfig = ExpertConfig()) -> np.ndarray:
+    """The longitudinal part of the plan: ``(N_WAYPOINTS,)`` distances (m) the ego drives in
+    ``WAYPOINT_DT_S``, 2 * ``WAYPOINT_DT_S``, ... seconds.
+
+    A 1D roll-out: the ego under the gap law (jerk-limited from its current command unless braking
+    for safety), the lead at its current acceleration fading with ``lead_accel_fade_s`` (speed
+    changes are short manoeuvres) and never reversing.
+    """
+    decay = math.exp(-DT_S / config.lead_accel_fade_s)
+    v, a_cmd, s, gap = v_mps, accel_cmd_mps2, 0.0, gap_m
+    v_l, a_l = v_lead_mps, a_lead_mps2
+    n_sub = int(round(WAYPOINT_DT_S / DT_S))
+    dists = np.empty(N_WAYPOINTS)
+    for k in range(N_WAYPOINTS):
+        for _ in range(n_sub):
+            a_t, safety = gap_policy_accel(gap, v, v_l, a_l, FOLLOWING_POLICY, config.gains)
+            a_cmd = a_t if safety else jerk_limited(a_cmd, a_t, DT_S, config.gains.comfort_jerk_mps3)
+            v, v_l, a_l, gap, ds = advance_gap(v, v_l, a_l, gap, a_cmd, DT_S, decay)
+            s += ds
+        dists[k] = s
+    return dists
+
+
 class ExpertAgent:
     name = "expert"
     privileged = True
 
     def __init__(self, config: ExpertConfig = ExpertConfig()):
         self.cfg = config
-        self._lead_accel_decay = math.exp(-DT_S / config.lead_accel_fade_s)
         self.reset()
 
     def reset(self) -> None:
@@ -117,19 +140,7 @@ class ExpertAgent:
         ego, lead = p.ego, p.lead
         path, s_ego = self._path_world(p, with_future=True)
         gap = p.lead_driven_path.gap_along_path(ego, lead, EGO_CAR, LEAD_CAR)
-        # 1D roll-out: ego under the gap law, lead at constant acceleration (never reversing)
-        v, a_cmd, s = ego.v_mps, self._accel_cmd, 0.0
-        v_l, a_l = lead.v_mps, lead.accel_mps2
-        n_sub = int(round(WAYPOINT_DT_S / DT_S))
-        dists = []
-        for _k in range(N_WAYPOINTS):
-            for _ in range(n_sub):
-                a_t, safety = gap_policy_accel(gap, v, v_l, a_l, FOLLOWING_POLICY, self.cfg.gains)
-                a_cmd = a_t if safety else jerk_limited(a_cmd, a_t, DT_S, self.cfg.gains.comfort_jerk_mps3)
-                # the lead's acceleration is assumed to fade (speed changes are short manoeuvres)
-                v, v_l, a_l, gap, ds = advance_gap(v, v_l, a_l, gap, a_cmd, DT_S, self._lead_accel_decay)
-                s += ds
-            dists.append(s)
+        dists = plan_distances_m(gap, ego.v_mps, self._accel_cmd, lead.v_mps, lead.accel_mps2, self.cfg)
         # place the distances along the path, measured from the ego's projection
         seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
         s_path = np.concatenate([[0.0], np.cumsum(seg)])

@@ -9,7 +9,14 @@ are skipped; leftover temporary files are removed.
 DART-style noise: the executed command is the expert's plus a perturbation (an Ornstein-Uhlenbeck
 process on steering and acceleration with occasional stronger bursts), while the recorded label is
 always the clean expert plan from the state actually reached — so the data shows recoveries. The
-noise is switched off whenever the expert brakes for safety or the gap is short.
+noise is switched off whenever the expert brakes for safety or the gap is short (``quiet_gap_m``).
+
+Gap DART (``gap_offset_std_m`` > 0): the executed acceleration also carries ``-k_gap * offset``,
+where ``offset`` is a slow OU process, so the perturbed car settles ``offset`` metres further from
+(or closer to) the lead than the policy's gap before it drifts back. That puts the ego at the short
+and long gaps a learned follower reaches in closed loop, each frame labelled with the clean plan
+that recovers the policy's gap. It draws from its own random stream: a dataset without it is
+unchanged.
 """
 
 from __future__ import annotations
@@ -50,6 +57,10 @@ class GenerateConfig:
     noise_tau_s: float = 1.0  # OU correlation time
     burst_probability: float = 0.01  # per step: start a 1 s burst of three times the noise
     test_fraction: float = 0.1333  # 4,000 of 30,000 in the paper
+    first_episode: int = 0  # episode ids first_episode, first_episode + 1, ... (to add to a dataset)
+    gap_offset_std_m: float = 0.0  # gap DART: OU std of the gap offset the perturbed car holds (0: off)
+    gap_offset_tau_s: float = 3.0  # its correlation time
+    quiet_gap_m: float = 3.0  # no perturbation below this gap
 
     @property
     def episodes(self) -> int:
@@ -119,6 +130,9 @@ def _drive_and_record(cfg: GenerateConfig, episode_id: int, seed: int) -> Episod
     sim = Simulation(world, config=SimConfig(image_size=tuple(cfg.image_size), render_every=cfg.record_every))
     expert = ExpertAgent()
     noise = _Perturbation(cfg, np.random.default_rng(seed + 99))
+    gap_rng = np.random.default_rng(seed + 7)
+    gap_offset, k_gap = 0.0, expert.cfg.gains.k_gap
+    a_gap = math.exp(-DT_S / cfg.gap_offset_tau_s)
     obs = sim.reset()
     warmup = int(round(cfg.warmup_s / DT_S))
     rows: dict[str, list] = {k: [] for k in (
@@ -129,8 +143,12 @@ def _drive_and_record(cfg: GenerateConfig, episode_id: int, seed: int) -> Episod
     info = sim.last_info
     while len(rows["t_s"]) < cfg.frames_per_episode and not sim.done:
         cmd = expert.step(obs)
-        quiet = expert.last_safety_brake or info.gap_m < 3.0 or sim.steps < warmup
+        quiet = expert.last_safety_brake or info.gap_m < cfg.quiet_gap_m or sim.steps < warmup
         delta = np.zeros(2) if quiet else noise.sample()
+        if cfg.gap_offset_std_m > 0:
+            gap_offset = a_gap * gap_offset + math.sqrt(1 - a_gap * a_gap) * cfg.gap_offset_std_m * gap_rng.standard_normal()
+            if not quiet:
+                delta = delta + np.array([-k_gap * gap_offset, 0.0])
         executed = Command(
             accel_mps2=float(np.clip(cmd.accel_mps2 + delta[0], ACTUATOR_LIMITS.accel_min_mps2,
                                      ACTUATOR_LIMITS.accel_max_mps2)),
@@ -210,7 +228,7 @@ def shard_ids(cfg: GenerateConfig, shard: tuple[int, int]) -> list[int]:
     index, count = shard
     if not 0 <= index < count:
         raise ValueError(f"shard {index}/{count}: need 0 <= I < N")
-    return [i for i in range(cfg.episodes) if i % count == index]
+    return [i for i in range(cfg.first_episode, cfg.first_episode + cfg.episodes) if i % count == index]
 
 
 def generate_dataset(root, cfg: GenerateConfig, workers: int = 2, shard: tuple[int, int] = (0, 1),

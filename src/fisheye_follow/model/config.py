@@ -63,6 +63,8 @@ class TrainConfig:
     gt_mask_steps: int = 800  # lift with the ground-truth mask for the first steps, then fade it out
     gt_mask_fade_steps: int | None = None  # over this many steps (None: as many again; 0: switch at once)
     lead_position_noise_m: float = 0.2  # noise on the label lead positions fed to the sampler in training
+    speed_augment_std_mps: float = 0.0  # counterfactual ego-speed offsets with re-planned labels (0: off)
+    speed_augment_prob: float = 0.5  # share of training samples that get one
     lambda_w: float = 1.0
     lambda_p: float = 0.5
     lambda_v: float = 0.5

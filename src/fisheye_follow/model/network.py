@@ -191,20 +191,39 @@ class FollowNet(nn.Module):
             perception-only network).
         """
         b = bev_current.shape[0]
+        hist, cur, vel_emb = self._frame_embeddings(bev_current, bev_history, history_in_current, bev_velocity,
+                                                    velocity_in_current)
         h = bev_current.new_zeros(b, self.cfg.fusion_hidden)
         poses = []
-        for bev, rel in zip(bev_history, history_in_current):
-            h = self.fusion(self.bev_encoder(warp_bev(bev, rel, self.grid)), h)
+        for emb in hist:
+            h = self.fusion(emb, h)
             poses.append(self.pose_head(h))
-        cur = self.bev_encoder(bev_current)
         fused = self.fusion(cur, h)
         poses.append(self.pose_head(fused))
-        vel_emb = self.bev_encoder(warp_bev(bev_velocity, velocity_in_current, self.grid))
         speed = self.velocity_head(torch.cat([cur, vel_emb], 1))[:, 0]
         out = {"poses": torch.stack(poses, 1), "speed": speed, "fused": fused}
         if not self.cfg.perception_only:
             out["waypoints"] = self.plan(fused, ego_motion)
         return out
+
+    def _frame_embeddings(self, bev_current, bev_history, history_in_current, bev_velocity, velocity_in_current):
+        """Warp the past frames into the current one and embed every frame: ``(history embeddings
+        [N x (B, E)], current (B, E), velocity frame (B, E))``.
+
+        In training each frame position is its own call (BatchNorm normalises over the batch of one
+        position). In eval mode BatchNorm is a fixed affine map, so all ``N + 2`` frames go through the
+        warp and the encoder as one batch: the same numbers in two calls instead of ``2N + 3`` (at
+        batch 1 the small BEV convolutions cost little more than their dispatch).
+        """
+        if self.training:
+            hist = [self.bev_encoder(warp_bev(bev, rel, self.grid)) for bev, rel in zip(bev_history, history_in_current)]
+            cur = self.bev_encoder(bev_current)
+            return hist, cur, self.bev_encoder(warp_bev(bev_velocity, velocity_in_current, self.grid))
+        b, n = bev_current.shape[0], len(bev_history)
+        warped = warp_bev(torch.cat(list(bev_history) + [bev_velocity]),
+                          torch.cat(list(history_in_current) + [velocity_in_current]), self.grid)
+        emb = self.bev_encoder(torch.cat([warped, bev_current]))
+        return [emb[i * b:(i + 1) * b] for i in range(n)], emb[(n + 1) * b:], emb[n * b:(n + 1) * b]
 
     def forward(self, images, gt_mask, current_idx, history_idx, history_rel, velocity_idx, velocity_rel,
                 use_gt=None, ego_motion=None):

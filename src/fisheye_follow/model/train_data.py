@@ -28,6 +28,7 @@ from ..sampling import make_sampler, sample_episode
 from ..sim.odometry import relative_pose, transform_points
 from .config import Config
 from .geometry import DepthBins
+from .speed_augment import augment_speeds
 
 
 @dataclass
@@ -83,6 +84,8 @@ class ClipTrainingSet(Dataset):
         self.image_size = (w, h)
         self.bins = DepthBins(m.depth_min_m, m.depth_step_m, m.depth_bins)
         self.stride_px = m.feature_stride
+        self.seed = int(seed)
+        self.augment_speed = split == "train" and cfg.train.speed_augment_std_mps > 0
 
     def __len__(self) -> int:
         return len(self.items)
@@ -134,6 +137,11 @@ class ClipTrainingSet(Dataset):
         pose_lbl = np.array([[relative_pose(tuple(v["ego_pose_world"][k]), tuple(v["lead_pose_world"][j]))
                               for j in list(ep.history[k]) + [k]] for k in current], np.float32)
         depth_t = torch.from_numpy(np.stack(depths))
+        speeds, waypoints = v["odom_speed_mps"][current], v["waypoints_ego"][current]
+        if self.augment_speed:  # the same offsets whenever this clip is drawn: deterministic, resumable
+            t = self.cfg.train
+            speeds, waypoints = augment_speeds(v, current, speeds, waypoints, t.speed_augment_std_mps,
+                                               t.speed_augment_prob, np.random.default_rng([self.seed, idx]))
         return {
             "images": torch.from_numpy(np.stack(imgs)).permute(0, 3, 1, 2).contiguous(),  # uint8 (U, 3, H, W)
             "depth_bin": self.bins.index_of(depth_t),  # (U, Hf, Wf) long, -1 none
@@ -145,9 +153,8 @@ class ClipTrainingSet(Dataset):
             "velocity_rel": torch.from_numpy(vel_rel),
             "lead_poses": torch.from_numpy(pose_lbl),  # (M, N + 1, 3)
             "lead_speed": torch.from_numpy(v["lead_speed_mps"][current].astype(np.float32)),
-            "ego_motion": torch.from_numpy(np.stack([v["odom_speed_mps"][current],
-                                                     v["odom_yaw_rate_radps"][current]], 1).astype(np.float32)),
-            "waypoints": torch.from_numpy(v["waypoints_ego"][current].astype(np.float32)),
+            "ego_motion": torch.from_numpy(np.stack([speeds, v["odom_yaw_rate_radps"][current]], 1).astype(np.float32)),
+            "waypoints": torch.from_numpy(np.asarray(waypoints, np.float32)),
             "episode": torch.tensor(e), "frames": torch.tensor(current),
         }
 
