@@ -165,10 +165,13 @@ def _cmd_evaluate(args) -> int:
     if args.suite not in SUITES:
         raise FisheyeFollowError(f"unknown suite {args.suite!r}; known: {sorted(SUITES)}")
     scenarios = args.scenarios or SUITES[args.suite]
+    _set_threads(args)
     onnx_dir = _onnx_dir(args, args.agent)
     make_agent(args.agent, args.checkpoint, backend=args.backend, onnx_dir=onnx_dir)  # fail early on a bad agent
+    identity = {"agent": args.agent, "checkpoint": str(args.checkpoint) if args.checkpoint else "shipped",
+                "supervisor": not args.no_supervisor, "backend": args.backend}
     result = evaluate(lambda: make_agent(args.agent, args.checkpoint, not args.no_supervisor, args.backend, onnx_dir),
-                      scenarios, args.seeds, args.out, video_s=args.video_s)
+                      scenarios, args.seeds, args.out, video_s=args.video_s, identity=identity, resume=args.resume)
     print((Path(args.out) / "tables.md").read_text())
     print(f"results: {Path(args.out) / 'results.json'}")
     return 0 if all(r["collision"] is None for r in result["runs"]) else 1
@@ -196,6 +199,7 @@ def _cmd_demo(args) -> int:
 
     from .model.shipped import shipped_checkpoint
 
+    _set_threads(args)
     if args.agent == "expert":
         if args.backend != "torch":
             raise FisheyeFollowError(f"demo --backend {args.backend}: the expert has no network")
@@ -227,6 +231,18 @@ def _add_backend_args(p) -> None:
     p.add_argument("--onnx", type=Path, default=None,
                    help="export directory for --backend onnxruntime (exported there when empty; default: a "
                         "temporary one)")
+    p.add_argument("--threads", type=int, default=None,
+                   help="PyTorch CPU threads (default: one per core); give 1 to each of several runs that share "
+                        "the cores: oversubscribed threads made a step 20x slower here")
+
+
+def _set_threads(args) -> None:
+    if getattr(args, "threads", None) is not None:
+        if args.threads < 1:
+            raise FisheyeFollowError(f"--threads must be at least 1, got {args.threads}")
+        import torch
+
+        torch.set_num_threads(args.threads)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -299,6 +315,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, required=True)
     p.add_argument("--no-supervisor", action="store_true", help="e2e agents without the safety supervisor")
     p.add_argument("--video-s", type=float, default=20.0, help="seconds of video per scenario (seed 0); 0: none")
+    p.add_argument("--resume", action="store_true",
+                   help="skip the episodes already in --out/runs for the same agent, checkpoint and options")
     _add_backend_args(p)
     p.set_defaults(func=_cmd_evaluate)
 

@@ -54,9 +54,9 @@ def test_closing_fast_on_the_geometric_range_brakes_before_the_gap_limit(tiny_co
     rows = np.flatnonzero(np.isfinite(col) & (col - 3.6 > 2.5) & (col - 3.6 < 12.0))
     cruise = Command(accel_mps2=0.0, steer_rad=0.0)
     assert len(rows) >= 3
-    # the lead's image moves down a row every 0.15 s: the range shrinks by metres per second while
+    # the lead's image moves down a row every 0.25 s: the range shrinks by metres per second while
     # the network still reports the lead at 15 m and as fast as the ego
-    seq = [r for r in rows for _ in range(3)]
+    seq = [r for r in rows for _ in range(5)]
     cmds = [agent._guard(cruise, _out(agent, r, lead_x=15.0, lead_v=4.0), v=4.0, t_s=0.05 * i)
             for i, r in enumerate(seq)]
     assert agent._range_rate < -2.0
@@ -84,3 +84,33 @@ def test_a_gap_below_the_headway_floor_is_braked_back_unless_it_opens(tiny_confi
     assert agent._guard(cruise, at_gap(floor - 1.0, v + 1.0), v=v).accel_mps2 == 0.5
     # above the floor: untouched
     assert agent._guard(cruise, at_gap(floor + 0.5, v), v=v).accel_mps2 == 0.5
+
+
+def test_a_moderate_time_to_collision_brakes_gently_with_the_speed_matching_deceleration(tiny_config):
+    sup = SupervisorConfig()
+    agent = _agent(tiny_config)
+    agent._ground_x = None
+    from fisheye_follow.protocol import EGO_CAR, LEAD_CAR
+
+    gap, v, v_lead = 7.0, 5.0, 3.0  # above the headway floor; closing at 1.9 m/s: TTC 3.7 s
+    x = gap + LEAD_CAR.rear_overhang_m + EGO_CAR.front_bumper_x_m
+    out = EngineOutput(np.zeros((10, 2)), np.array([x, 0.0, 0.0]), v_lead, 1)
+    cmd = agent._guard(Command(accel_mps2=0.3, steer_rad=0.0), out, v=v - 0.1)
+    closing = v - 0.1 - v_lead
+    expected = -sup.soft_ttc_factor * closing * closing / (2 * (gap - 0.5))
+    assert abs(cmd.accel_mps2 - expected) < 1e-9 and -1.0 < expected < 0  # gentle, not the hard tier
+    # the same closing with more room (TTC above 4 s): the plan stays
+    far = EngineOutput(np.zeros((10, 2)), np.array([x + 4.0, 0.0, 0.0]), v_lead, 1)
+    assert agent._guard(Command(accel_mps2=0.3, steer_rad=0.0), far, v=v - 0.1).accel_mps2 == 0.3
+
+
+def test_a_close_lead_whose_mask_collapses_counts_as_lost_and_is_braked_for_hard(tiny_config):
+    sup = SupervisorConfig()
+    agent = _agent(tiny_config)
+    agent.last_gap_m = 1.5  # last seen close
+    for k in range(10):
+        assert not agent._vanishing(60, 0.05 * k)
+    assert not agent._vanishing(30, 0.5)  # half the cells: still the lead
+    assert agent._vanishing(int(60 * sup.lost_cells_fraction) - 2, 0.55)
+    agent.last_gap_m = 10.0  # far away, a small mask is just a far lead
+    assert not agent._vanishing(2, 0.6)

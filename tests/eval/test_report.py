@@ -10,6 +10,7 @@ import subprocess
 
 import numpy as np
 import pytest
+import torch
 
 from fisheye_follow.cli import main
 from fisheye_follow.eval.report import compare_runs, markdown_tables_to_html, write_report
@@ -105,6 +106,38 @@ def test_the_evaluate_command_passes_its_options_to_the_runner(monkeypatch, tmp_
         return {"runs": [{"collision": None}]}
 
     monkeypatch.setattr(bench, "evaluate", fake_evaluate)
-    assert main(["evaluate", "--agent", "expert", "--scenarios", "u_turn", "--seeds", "2", "--video-s", "0",
-                 "--out", str(tmp_path / "e")]) == 0
-    assert seen == {"scenarios": ["u_turn"], "seeds": 2, "agent": "expert", "video_s": 0.0}
+    threads = torch.get_num_threads()
+    try:
+        assert main(["evaluate", "--agent", "expert", "--scenarios", "u_turn", "--seeds", "2", "--video-s", "0",
+                     "--threads", "1", "--out", str(tmp_path / "e")]) == 0
+        assert torch.get_num_threads() == 1
+    finally:
+        torch.set_num_threads(threads)
+    assert seen == {"scenarios": ["u_turn"], "seeds": 2, "agent": "expert", "video_s": 0.0, "resume": False,
+                    "identity": {"agent": "expert", "checkpoint": "shipped", "supervisor": True, "backend": "torch"}}
+    assert main(["evaluate", "--agent", "expert", "--threads", "0", "--out", str(tmp_path / "f")]) == 2
+
+
+def test_runs_are_kept_per_episode_merged_by_identity_and_resumed(tmp_path):
+    from fisheye_follow.agents.expert import ExpertAgent
+    from fisheye_follow.eval.benchmark import evaluate
+
+    me = {"agent": "expert", "checkpoint": "none"}
+    evaluate(ExpertAgent, ["brake_3.5"], 1, tmp_path, progress=False, plots=False, identity=me)
+    # a second process on another scenario of the suite, same agent: the table gathers both
+    res = evaluate(ExpertAgent, ["brake_5"], 1, tmp_path, progress=False, plots=False, identity=me)
+    assert [r["scenario"] for r in res["runs"]] == ["brake_3.5", "brake_5"]
+    assert "| expert | brake_3.5 |" in (tmp_path / "tables.md").read_text()
+
+    def must_not_run():
+        raise AssertionError("a finished episode was run again")
+
+    again = evaluate(must_not_run, ["brake_3.5", "brake_5"], 1, tmp_path, progress=False, plots=False, identity=me,
+                     resume=True)
+    assert again["runs"] == res["runs"]
+    # another checkpoint in the same directory neither resumes from nor mixes with those runs
+    other = evaluate(ExpertAgent, ["brake_5"], 1, tmp_path, progress=False, plots=False,
+                     identity={"agent": "expert", "checkpoint": "other"}, resume=True)
+    assert [r["scenario"] for r in other["runs"]] == ["brake_5"]
+    mine = evaluate(must_not_run, ["brake_5"], 1, tmp_path, progress=False, plots=False, identity=me, resume=True)
+    assert mine["runs"] == res["runs"]  # both kept side by side

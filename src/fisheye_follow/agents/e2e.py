@@ -2,7 +2,8 @@
 
 It sees only images, timestamps and odometry. The safety supervisor (beyond the paper, reported
 separately so the network's own performance stays visible) brakes when the lead's gap or
-time-to-collision falls below its limits, or the gap below a speed-dependent floor (``min_gap_m +
+time-to-collision falls below its limits (below ``soft_ttc_s`` gently, with the deceleration that
+matches the speeds in the gap left), or the gap below a speed-dependent floor (``min_gap_m +
 min_headway_s * v``) without opening, and slows the car to a stop when the lead is lost (no
 mask cells, or the engine reports a fault) for longer than ``lost_after_s`` — at once and hard
 when the lead was last seen close.
@@ -33,14 +34,20 @@ from .base import Observation
 class SupervisorConfig:
     enabled: bool = True
     min_gap_m: float = 2.0
-    min_ttc_s: float = 1.5
-    min_headway_s: float = 0.3  # below min_gap_m + this * v and not opening: brake the deficit back
-    headway_decel_per_m: float = 1.0  # m/s^2 of braking per metre below that floor
+    min_ttc_s: float = 1.5  # below: brake at least 1 m/s^2, harder if matching speeds needs it
+    soft_ttc_s: float = 4.0  # below: brake early and gently, the deceleration that matches speeds ...
+    soft_ttc_factor: float = 1.5  # ... times this (the lead may keep slowing)
+    min_headway_s: float = 0.5  # below min_gap_m + this * v and not opening: brake the deficit back
+    headway_decel_per_m: float = 2.0  # m/s^2 of braking per metre below that floor
     lost_after_s: float = 0.5
     lost_decel_mps2: float = 2.5
     lost_close_gap_m: float = 4.0  # lost while last seen this close: brake at once, hard
     lost_close_decel_mps2: float = 6.0
-    range_rate_window_s: float = 0.6  # the geometric range's rate: a line fitted over this window
+    range_rate_window_s: float = 1.0  # the geometric range's rate: a line fitted over this window (the
+    # range moves in steps of a feature row, up to 1.8 m at 4-6 m: a shorter fit reads those steps as speed)
+    standstill_gap_m: float = 3.5  # a (nearly) standing ego closer than this starts only once the gap opens
+    lost_cells_fraction: float = 0.25  # a close lead whose mask shrinks below this share of its
+    # median over the last second counts as lost (it leaves the image under the bonnet)
     lead_clearance_m: float = 0.2  # height of a car's lowest visible edge (bumper, sills) above the road
 
 
@@ -66,6 +73,8 @@ class E2EAgent:
         self.last_gap_m: float | None = None
         self._ranges: list[tuple[float, float]] = []  # (t_s, geometric gap) over the rate window
         self._range_rate = 0.0  # d(gap)/dt (m/s; negative: closing)
+        self._cells: list[tuple[float, int]] = []  # (t_s, lifted mask cells) over the last second
+        self._lost_close = False  # latched when a close lead is lost: stop until it is seen well ahead
 
     def step(self, obs: Observation) -> Command:
         odo = obs.odometry
@@ -74,7 +83,7 @@ class E2EAgent:
         v = float(odo.speed_mps) if np.isfinite(odo.speed_mps) else 0.0
         yaw_rate = float(odo.yaw_rate_radps) if np.isfinite(odo.yaw_rate_radps) else 0.0
         waypoints = self._waypoints(out, obs)
-        seen = waypoints is not None and out.mask_cells > 0
+        seen = waypoints is not None and out.mask_cells > 0 and not self._vanishing(out.mask_cells, obs.t_s)
         if seen:
             self.last_seen_t = obs.t_s
         if waypoints is None:
@@ -84,9 +93,15 @@ class E2EAgent:
         if self.sup.enabled:
             lost_for = obs.t_s - (self.last_seen_t if self.last_seen_t is not None else obs.t_s)
             close = self.last_gap_m is not None and self.last_gap_m < self.sup.lost_close_gap_m
-            if not seen and (lost_for > self.sup.lost_after_s or close):
+            if not seen and close:
+                self._lost_close = True
+            if self._lost_close and seen:  # released once the lead's base is seen beyond the close range
+                geo = self._geometric_gap(out, obs.t_s)
+                self._lost_close = geo is None or geo < self.sup.lost_close_gap_m
+            if self._lost_close or (not seen and lost_for > self.sup.lost_after_s):
                 self.interventions["lead_lost"] += 1
-                return self._slow_down(v, self.sup.lost_close_decel_mps2 if close else self.sup.lost_decel_mps2)
+                return self._slow_down(v, self.sup.lost_close_decel_mps2 if self._lost_close else
+                                       self.sup.lost_decel_mps2)
             cmd = self._guard(cmd, out, v, obs.t_s)
         self.last_cmd = cmd
         return cmd
@@ -94,6 +109,13 @@ class E2EAgent:
     def _waypoints(self, out: EngineOutput, obs: Observation) -> np.ndarray | None:
         """The plan to follow, None on a fault (the multi-stage agent plans here from the explicit outputs)."""
         return out.waypoints
+
+    def _vanishing(self, cells: int, t_s: float) -> bool:
+        """A lead last seen close whose mask collapses (it leaves the image below the bonnet)."""
+        self._cells = [c for c in self._cells if t_s - 1.0 <= c[0] < t_s] + [(t_s, int(cells))]
+        close = self.last_gap_m is not None and self.last_gap_m < self.sup.lost_close_gap_m
+        recent = float(np.median([c[1] for c in self._cells]))
+        return close and len(self._cells) >= 5 and cells < self.sup.lost_cells_fraction * recent
 
     def _slow_down(self, v: float, decel_mps2: float | None = None) -> Command:
         a = -(decel_mps2 or self.sup.lost_decel_mps2) if v > 0.05 else -1.0
@@ -129,12 +151,16 @@ class E2EAgent:
         self.last_gap_m = gap
         ttc = gap / closing if closing > 0.1 else np.inf
         a = cmd.accel_mps2
+        need = -closing * closing / (2 * max(gap - 0.5, 0.1)) if closing > 0 else -1.5
         if gap < self.sup.min_gap_m or ttc < self.sup.min_ttc_s:
-            need = -closing * closing / (2 * max(gap - 0.5, 0.1)) if closing > 0 else -1.5
             a = min(a, need, -1.0)
+        elif ttc < self.sup.soft_ttc_s:
+            a = min(a, self.sup.soft_ttc_factor * need)
         floor = self.sup.min_gap_m + self.sup.min_headway_s * v
         if gap < floor and closing > -0.3:  # too close for the speed, and the gap is not opening
             a = min(a, -self.sup.headway_decel_per_m * (floor - gap))
+        if v < 0.3 and gap < self.sup.standstill_gap_m and closing > -0.3:
+            a = min(a, -1.0)  # standing close behind the lead: wait until its gap opens
         a = max(ACTUATOR_LIMITS.accel_min_mps2, a)
         if a < cmd.accel_mps2:
             self.interventions["ttc_or_gap"] += 1

@@ -7,6 +7,7 @@ RT, UJ/km, max e_long, PBD), then sudden acceleration and the challenging scenar
 
 from __future__ import annotations
 
+import hashlib
 import json
 import platform
 from pathlib import Path
@@ -62,21 +63,35 @@ def make_agent(name: str, checkpoint=None, supervisor: bool = True, backend: str
 
 
 def evaluate(agent_factory, scenarios, seeds: int, out_dir, progress: bool = True, plots: bool = True,
-             video_s: float = 20.0) -> dict:
+             video_s: float = 20.0, identity: dict | None = None, resume: bool = False) -> dict:
     """Run ``agent_factory()`` on every scenario and seed; write results.json, tables.md, the
-    pictures and videos of seed 0 (``video_s`` seconds each; 0 for none) and index.html."""
+    pictures and videos of seed 0 (``video_s`` seconds each; 0 for none) and index.html.
+
+    Each finished episode is also kept as ``runs/<scenario>_seed<k>_<identity hash>.json`` (written
+    atomically) with the agent's ``identity`` (agent name, checkpoint, supervisor, backend; default:
+    the name of the factory's agent). ``resume`` skips the
+    episodes already there with the same identity, so a killed evaluation continues where it
+    stopped; and the tables gather every run file of that identity in the directory, so several
+    processes can share one suite (each with its own ``scenarios``) and the last one to finish
+    writes the whole table.
+    """
     from tqdm import tqdm
 
     from ..viz.episode_video import EpisodeVideo
     from .report import write_report
 
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    runs = []
-    agent_name = None
+    (out / "runs").mkdir(parents=True, exist_ok=True)
+    ident = dict(identity or {}) or {"agent": agent_factory().name}
+    key = hashlib.sha1(json.dumps(ident, sort_keys=True).encode()).hexdigest()[:8]
+    agent_name = ident.get("agent")
     with tqdm(total=len(scenarios) * seeds, unit="episode", desc="evaluate", disable=not progress) as bar:
         for name in scenarios:
             for seed in range(seeds):
+                run_file = out / "runs" / f"{name}_seed{seed}_{key}.json"
+                if resume and run_file.is_file() and json.loads(run_file.read_text()).get("identity") == ident:
+                    bar.update(1)
+                    continue
                 agent = agent_factory()
                 agent_name = agent.name
                 video = None
@@ -91,19 +106,38 @@ def evaluate(agent_factory, scenarios, seeds: int, out_dir, progress: bool = Tru
                          "rt_p99_ms": float(np.percentile(res.response_time_s, 99) * 1e3)}
                 if hasattr(agent, "interventions"):
                     entry["supervisor"] = dict(agent.interventions)
-                runs.append(entry)
+                _write_atomic(run_file, json.dumps({**entry, "identity": ident}, indent=2, default=float))
                 if plots and seed == 0:
                     plot_trajectories(res, out / f"{name}_trajectory.png")
                     plot_time_series(res, out / f"{name}_errors.png")
                 bar.update(1)
+    runs = _gather_runs(out, ident)
     summary = summarise(runs)
-    result = {"agent": agent_name, "seeds": seeds, "machine": platform.processor() or platform.machine(),
-              "runs": runs, "mean_over_seeds": summary}
-    (out / "results.json").write_text(json.dumps(result, indent=2, default=float))
-    (out / "tables.md").write_text(tables_markdown({agent_name: summary}))
+    agent_name = agent_name or ident.get("agent")
+    result = {"agent": agent_name, "identity": ident, "seeds": max([r["seed"] for r in runs], default=-1) + 1,
+              "machine": platform.processor() or platform.machine(), "runs": runs, "mean_over_seeds": summary}
+    _write_atomic(out / "results.json", json.dumps(result, indent=2, default=float))
+    _write_atomic(out / "tables.md", tables_markdown({agent_name: summary}))
     if plots:
         write_report(out)
     return result
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
+
+
+def _gather_runs(out: Path, ident: dict) -> list[dict]:
+    """Every run file under ``out/runs`` of this identity, in suite order then seed."""
+    order = {n: i for i, n in enumerate(SUITE_PAPER)}
+    runs = []
+    for f in (out / "runs").glob("*.json"):
+        d = json.loads(f.read_text())
+        if d.pop("identity", None) == ident:
+            runs.append(d)
+    return sorted(runs, key=lambda r: (order.get(r["scenario"], len(order)), r["scenario"], r["seed"]))
 
 
 def summarise(runs: list[dict]) -> dict:
