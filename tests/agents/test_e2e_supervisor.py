@@ -114,3 +114,24 @@ def test_a_close_lead_whose_mask_collapses_counts_as_lost_and_is_braked_for_hard
     assert agent._vanishing(int(60 * sup.lost_cells_fraction) - 2, 0.55)
     agent.last_gap_m = 10.0  # far away, a small mask is just a far lead
     assert not agent._vanishing(2, 0.6)
+
+
+def test_losing_a_close_lead_stops_the_car_until_the_lead_is_seen_farther_away(tiny_config):
+    from fisheye_follow.agents.base import Observation
+    from fisheye_follow.sim.odometry import OdometryReading
+
+    agent = _agent(tiny_config)
+    col = agent._ground_x[:, agent._ground_x.shape[1] // 2]
+    rows = np.flatnonzero(np.isfinite(col))
+    near, far = rows[-1], rows[0]
+    outputs = iter([_out(agent, near, lead_x=5.0, lead_v=0.0)] * 3 +
+                   [EngineOutput(np.zeros((10, 2)), np.array([5.0, 0.0, 0.0]), 0.0, 0, keep=None)] * 3 +
+                   [_out(agent, near, lead_x=5.0, lead_v=0.0)] * 2 + [_out(agent, far, lead_x=14.0, lead_v=3.0)])
+    agent.engine.step = lambda *a, **k: next(outputs)
+    agent.follower.command = lambda *a, **k: Command(accel_mps2=1.0, steer_rad=0.0)
+    accels = []
+    for k in range(9):
+        odo = OdometryReading(t=0.05 * k, pose_odom=(0.0, 0.0, 0.0), speed_mps=0.0, yaw_rate_radps=0.0)
+        accels.append(agent.step(Observation(image=None, t_s=0.05 * k, odometry=odo)).accel_mps2)
+    assert all(a < 0 for a in accels[3:8])  # lost close, then seen but still close: held
+    assert accels[8] == 1.0  # the lead seen well ahead: the plan drives again

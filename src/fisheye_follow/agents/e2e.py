@@ -49,6 +49,8 @@ class SupervisorConfig:
     lost_cells_fraction: float = 0.25  # a close lead whose mask shrinks below this share of its
     # median over the last second counts as lost (it leaves the image under the bonnet)
     lead_clearance_m: float = 0.2  # height of a car's lowest visible edge (bumper, sills) above the road
+    geometric_max_m: float = 8.0  # the geometric range is used up to here: farther, a feature row spans
+    # metres of road and its rate is noise (it braked a car that was 9 m too far behind)
 
 
 class E2EAgent:
@@ -95,9 +97,9 @@ class E2EAgent:
             close = self.last_gap_m is not None and self.last_gap_m < self.sup.lost_close_gap_m
             if not seen and close:
                 self._lost_close = True
-            if self._lost_close and seen:  # released once the lead's base is seen beyond the close range
+            if self._lost_close and seen:  # released once the lead is seen and its base not close
                 geo = self._geometric_gap(out, obs.t_s)
-                self._lost_close = geo is None or geo < self.sup.lost_close_gap_m
+                self._lost_close = geo is not None and geo < self.sup.lost_close_gap_m
             if self._lost_close or (not seen and lost_for > self.sup.lost_after_s):
                 self.interventions["lead_lost"] += 1
                 return self._slow_down(v, self.sup.lost_close_decel_mps2 if self._lost_close else
@@ -145,7 +147,7 @@ class E2EAgent:
         gap = float(np.hypot(x, y)) - LEAD_CAR.rear_overhang_m - EGO_CAR.front_bumper_x_m
         closing = v - max(out.lead_speed_mps, 0.0)
         geo = self._geometric_gap(out, t_s)
-        if geo is not None:
+        if geo is not None and geo < self.sup.geometric_max_m:
             gap = min(gap, geo)
             closing = max(closing, -self._range_rate)
         self.last_gap_m = gap
