@@ -44,6 +44,7 @@ from fisheye_follow.sampling import make_sampler
 from fisheye_follow.sim.odometry import relative_pose
 
 LEAD_AHEAD_M = 8.0
+EGO_MOTION = (10.0, 0.1)  # odometry speed (m/s) and yaw rate (rad/s, the curve's largest) of the synthetic drive
 
 
 def synthetic_frames(size, n, seed=0, speed_mps=10.0, curvature=0.01):
@@ -108,7 +109,8 @@ class NaivePipeline:
         bev = self.net.encode_frame(torch.cat([self.images[i] for i in order]))["bev"]
         at = {i: bev[j:j + 1] for j, i in enumerate(order)}
         rel = lambda i: torch.tensor([relative_pose(pose, self.odom[i])], dtype=torch.float32)  # noqa: E731
-        out = self.net.fuse_and_plan(at[fid], [at[i] for i in ids], [rel(i) for i in ids], at[vel], rel(vel))
+        motion = torch.tensor([EGO_MOTION], dtype=torch.float32) if self.net.cfg.planner_ego_motion else None
+        out = self.net.fuse_and_plan(at[fid], [at[i] for i in ids], [rel(i) for i in ids], at[vel], rel(vel), motion)
         keep = {q.frame_id for q in getattr(self.sampler, "queue", [])} | set(ids) | set(
             range(fid - self.k_velocity, fid + 1))
         for i in [i for i in self.images if i not in keep]:
@@ -183,7 +185,7 @@ def main():
 
     def engine_step(eng):
         def run(img, t, pose):
-            eng.step(img, t, pose)
+            eng.step(img, t, pose, EGO_MOTION)
             stand_in_lead(eng, pose)
         return run
 
@@ -216,7 +218,7 @@ def main():
     rows, max_bytes, max_frames, rss0 = [], 0, 0, rss_mib()
     t0 = time.perf_counter()
     for k, (img, t, pose) in enumerate(synthetic_frames(size, drive, seed=1), start=1):
-        eng.step(img, t, pose)
+        eng.step(img, t, pose, EGO_MOTION)
         stand_in_lead(eng, pose)
         max_bytes, max_frames = max(max_bytes, eng.cache_bytes), max(max_frames, len(eng.cache))
         if k in marks:

@@ -120,18 +120,48 @@ def test_losing_a_close_lead_stops_the_car_until_the_lead_is_seen_farther_away(t
     from fisheye_follow.agents.base import Observation
     from fisheye_follow.sim.odometry import OdometryReading
 
+    sup = SupervisorConfig()
     agent = _agent(tiny_config)
     col = agent._ground_x[:, agent._ground_x.shape[1] // 2]
     rows = np.flatnonzero(np.isfinite(col))
     near, far = rows[-1], rows[0]
+    n_far = int((sup.standstill_memory_s + 2.0) / 0.05)  # the capped gap needs a second to grow past the hold
     outputs = iter([_out(agent, near, lead_x=5.0, lead_v=0.0)] * 3 +
                    [EngineOutput(np.zeros((10, 2)), np.array([5.0, 0.0, 0.0]), 0.0, 0, keep=None)] * 3 +
-                   [_out(agent, near, lead_x=5.0, lead_v=0.0)] * 2 + [_out(agent, far, lead_x=14.0, lead_v=3.0)])
+                   [_out(agent, near, lead_x=5.0, lead_v=0.0)] * 2 + [_out(agent, far, lead_x=14.0, lead_v=3.0)] * n_far)
     agent.engine.step = lambda *a, **k: next(outputs)
     agent.follower.command = lambda *a, **k: Command(accel_mps2=1.0, steer_rad=0.0)
     accels = []
-    for k in range(9):
+    for k in range(8 + n_far):
         odo = OdometryReading(t=0.05 * k, pose_odom=(0.0, 0.0, 0.0), speed_mps=0.0, yaw_rate_radps=0.0)
         accels.append(agent.step(Observation(image=None, t_s=0.05 * k, odometry=odo)).accel_mps2)
     assert all(a < 0 for a in accels[3:8])  # lost close, then seen but still close: held
-    assert accels[8] == 1.0  # the lead seen well ahead: the plan drives again
+    # seen well ahead: the latch opens, but the gap estimate may grow only at gap_growth_mps (a far
+    # estimate right after a close one is not believed at once), so the car waits a moment more
+    assert accels[8] < 0
+    assert accels[-1] == 1.0  # then the plan drives again
+
+
+def test_a_gap_estimate_that_jumps_away_is_capped_and_a_car_standing_close_waits_for_the_lead_to_move(tiny_config):
+    sup = SupervisorConfig()
+    agent = _agent(tiny_config)
+    col = agent._ground_x[:, agent._ground_x.shape[1] // 2]
+    rows = np.flatnonzero(np.isfinite(col))
+    gap_of = lambda r: col[r] - 3.6  # noqa: E731  (about the ego's front bumper)
+    near = rows[-1]
+    go = Command(accel_mps2=1.0, steer_rad=0.0)
+    # standing 1-2 m behind the lead
+    for k in range(5):
+        agent._guard(go, _out(agent, near, lead_x=5.0, lead_v=0.0), v=0.0, t_s=0.05 * k)
+    assert agent.last_gap_m < 2.5
+    # the lead's base vanishes under the bonnet; the network now reads 12 m: not believed
+    no_base = EngineOutput(np.zeros((10, 2)), np.array([12.0, 0.0, 0.0]), 2.0, 30, keep=None)
+    cmd = agent._guard(go, no_base, v=0.0, t_s=0.3)
+    assert agent.last_gap_m < 2.5 + sup.gap_growth_mps * 0.1 + 1e-9 and cmd.accel_mps2 < 0
+    for k in range(7, 200):  # seconds later, still no base on the road: the car keeps standing
+        cmd = agent._guard(go, no_base, v=0.0, t_s=0.05 * k)
+    assert cmd.accel_mps2 < 0
+    # the lead moves off: its base shows on the road beyond the standstill gap, and the car may go
+    off = next(r for r in rows[::-1] if gap_of(r) > sup.standstill_gap_m + 1.0)
+    cmd = agent._guard(go, _out(agent, off, lead_x=12.0, lead_v=2.0), v=0.0, t_s=10.05)
+    assert not agent._standing_close and cmd.accel_mps2 == 1.0

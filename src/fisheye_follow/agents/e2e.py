@@ -11,8 +11,9 @@ when the lead was last seen close.
 The gap is the smaller of two estimates: the network's lead pose, and a camera-geometry range —
 the ray of every lifted mask cell meets the flat road at some distance, and the nearest of those
 is under the lead's lowest edge (corrected for that edge's height, ``lead_clearance_m``). The
-closing speed is the larger of the ego speed minus the network's lead speed and the shrink rate
-of the geometric range (a line fitted over the last ``range_rate_window_s``). The
+closing speed is the largest of the ego speed minus the network's lead speed, the shrink rate of
+the network's gap and that of the geometric range (lines fitted over the last
+``range_rate_window_s``; the geometric range only within ``geometric_max_m``). The
 network's metric estimates degrade when the lead comes closer than the training data ever had
 it (measured: a stopped lead at 3.9 m read as 5.4 m and 3 m/s); the geometric range does not.
 """
@@ -45,7 +46,11 @@ class SupervisorConfig:
     lost_close_decel_mps2: float = 6.0
     range_rate_window_s: float = 1.0  # the geometric range's rate: a line fitted over this window (the
     # range moves in steps of a feature row, up to 1.8 m at 4-6 m: a shorter fit reads those steps as speed)
-    standstill_gap_m: float = 3.5  # a (nearly) standing ego closer than this starts only once the gap opens
+    standstill_gap_m: float = 3.5  # a (nearly) standing ego closer than this waits until the lead's base
+    # is seen on the road beyond it (a lead right in front hides its base under the bonnet, and the
+    # network's estimates of what is left of it read metres too far)
+    standstill_memory_s: float = 3.0  # the gap estimates kept for the cap below
+    gap_growth_mps: float = 3.0  # the gap may grow at most this fast: an estimate that jumps farther is capped
     lost_cells_fraction: float = 0.25  # a close lead whose mask shrinks below this share of its
     # median over the last second counts as lost (it leaves the image under the bonnet)
     lead_clearance_m: float = 0.2  # height of a car's lowest visible edge (bumper, sills) above the road
@@ -76,6 +81,9 @@ class E2EAgent:
         self._ranges: list[tuple[float, float]] = []  # (t_s, geometric gap) over the rate window
         self._range_rate = 0.0  # d(gap)/dt (m/s; negative: closing)
         self._cells: list[tuple[float, int]] = []  # (t_s, lifted mask cells) over the last second
+        self._net_gaps: list[tuple[float, float]] = []  # (t_s, the network's gap) over the rate window
+        self._gaps: list[tuple[float, float]] = []  # (t_s, gap used) over the standstill memory
+        self._standing_close = False  # latched: stopped close behind the lead
         self._lost_close = False  # latched when a close lead is lost: stop until it is seen well ahead
 
     def step(self, obs: Observation) -> Command:
@@ -146,10 +154,22 @@ class E2EAgent:
         x, y, _ = out.lead_pose
         gap = float(np.hypot(x, y)) - LEAD_CAR.rear_overhang_m - EGO_CAR.front_bumper_x_m
         closing = v - max(out.lead_speed_mps, 0.0)
+        # the network's lead speed lags a slowing lead by about a second; the rate of its own gap
+        # estimate (a line over the window) does not
+        self._net_gaps = [g for g in self._net_gaps if t_s - self.sup.range_rate_window_s <= g[0] < t_s] + [(t_s, gap)]
+        tg = np.array([g[0] for g in self._net_gaps])
+        if tg[-1] - tg[0] >= 0.5 * self.sup.range_rate_window_s:
+            closing = max(closing, -float(np.polyfit(tg - tg[-1], [g[1] for g in self._net_gaps], 1)[0]))
         geo = self._geometric_gap(out, t_s)
         if geo is not None and geo < self.sup.geometric_max_m:
             gap = min(gap, geo)
             closing = max(closing, -self._range_rate)
+        # an estimate that jumps away faster than a gap can open is capped (the mask's lowest row
+        # moves, a close lead's base disappears): the gap is at most the recent ones plus the growth
+        self._gaps = [g for g in self._gaps if t_s - self.sup.standstill_memory_s <= g[0] < t_s]
+        if self._gaps:
+            gap = min(gap, min(g + self.sup.gap_growth_mps * (t_s - tg) for tg, g in self._gaps))
+        self._gaps.append((t_s, gap))
         self.last_gap_m = gap
         ttc = gap / closing if closing > 0.1 else np.inf
         a = cmd.accel_mps2
@@ -161,8 +181,12 @@ class E2EAgent:
         floor = self.sup.min_gap_m + self.sup.min_headway_s * v
         if gap < floor and closing > -0.3:  # too close for the speed, and the gap is not opening
             a = min(a, -self.sup.headway_decel_per_m * (floor - gap))
-        if v < 0.3 and gap < self.sup.standstill_gap_m and closing > -0.3:
-            a = min(a, -1.0)  # standing close behind the lead: wait until its gap opens
+        if v < 0.3 and gap < self.sup.standstill_gap_m:
+            self._standing_close = True
+        if self._standing_close and geo is not None and geo >= self.sup.standstill_gap_m:
+            self._standing_close = False  # the lead's base is on the road beyond: it has moved off
+        if self._standing_close:
+            a = min(a, -1.0)  # standing close behind the lead: wait until it moves off
         a = max(ACTUATOR_LIMITS.accel_min_mps2, a)
         if a < cmd.accel_mps2:
             self.interventions["ttc_or_gap"] += 1
