@@ -50,7 +50,7 @@ class SupervisorConfig:
     # is seen on the road beyond it (a lead right in front hides its base under the bonnet, and the
     # network's estimates of what is left of it read metres too far)
     standstill_memory_s: float = 3.0  # the gap estimates kept for the cap below
-    gap_growth_mps: float = 3.0  # the gap may grow at most this fast: an estimate that jumps farther is capped
+    gap_growth_mps: float = 1.0  # the gap may grow at most this fast: an estimate that jumps farther is capped
     lost_cells_fraction: float = 0.25  # a close lead whose mask shrinks below this share of its
     # median over the last second counts as lost (it leaves the image under the bonnet)
     lead_clearance_m: float = 0.2  # height of a car's lowest visible edge (bumper, sills) above the road
