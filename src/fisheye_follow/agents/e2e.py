@@ -143,10 +143,9 @@ class E2EAgent:
             self._range_rate = 0.0
             return None
         gap = float(hits.min()) - EGO_CAR.front_bumper_x_m
-        self._ranges = [r for r in self._ranges if t_s - self.sup.range_rate_window_s <= r[0] < t_s] + [(t_s, gap)]
-        t = np.array([r[0] for r in self._ranges])
-        if t[-1] - t[0] >= 0.5 * self.sup.range_rate_window_s:
-            self._range_rate = float(np.polyfit(t - t[-1], [r[1] for r in self._ranges], 1)[0])
+        self._ranges, rate = _windowed_rate(self._ranges, t_s, gap, self.sup.range_rate_window_s)
+        if rate is not None:
+            self._range_rate = rate
         return gap
 
     def _guard(self, cmd: Command, out: EngineOutput, v: float, t_s: float = 0.0) -> Command:
@@ -156,10 +155,9 @@ class E2EAgent:
         closing = v - max(out.lead_speed_mps, 0.0)
         # the network's lead speed lags a slowing lead by about a second; the rate of its own gap
         # estimate (a line over the window) does not
-        self._net_gaps = [g for g in self._net_gaps if t_s - self.sup.range_rate_window_s <= g[0] < t_s] + [(t_s, gap)]
-        tg = np.array([g[0] for g in self._net_gaps])
-        if tg[-1] - tg[0] >= 0.5 * self.sup.range_rate_window_s:
-            closing = max(closing, -float(np.polyfit(tg - tg[-1], [g[1] for g in self._net_gaps], 1)[0]))
+        self._net_gaps, rate = _windowed_rate(self._net_gaps, t_s, gap, self.sup.range_rate_window_s)
+        if rate is not None:
+            closing = max(closing, -rate)
         geo = self._geometric_gap(out, t_s)
         if geo is not None and geo < self.sup.geometric_max_m:
             gap = min(gap, geo)
@@ -192,6 +190,16 @@ class E2EAgent:
             self.interventions["ttc_or_gap"] += 1
             return Command(accel_mps2=a, steer_rad=cmd.steer_rad)
         return cmd
+
+
+def _windowed_rate(samples: list[tuple[float, float]], t_s: float, value: float, window_s: float):
+    """Append ``(t_s, value)``, drop samples older than ``window_s``; returns the kept samples and the
+    slope (units/s) of a line fitted through them, None while they span less than half the window."""
+    kept = [x for x in samples if t_s - window_s <= x[0] < t_s] + [(t_s, value)]
+    t = np.array([x[0] for x in kept])
+    if t[-1] - t[0] < 0.5 * window_s:
+        return kept, None
+    return kept, float(np.polyfit(t - t[-1], [x[1] for x in kept], 1)[0])
 
 
 def load_e2e_agent(checkpoint, name: str = "e2e", device="cpu", supervisor: bool = True, backend: str = "torch",

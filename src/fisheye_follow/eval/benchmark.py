@@ -69,7 +69,7 @@ def evaluate(agent_factory, scenarios, seeds: int, out_dir, progress: bool = Tru
 
     Each finished episode is also kept as ``runs/<scenario>_seed<k>_<identity hash>.json`` (written
     atomically) with the agent's ``identity`` (agent name, checkpoint, supervisor, backend; default:
-    the name of the factory's agent). ``resume`` skips the
+    the name of the first agent built; ``resume`` needs it given). ``resume`` skips the
     episodes already there with the same identity, so a killed evaluation continues where it
     stopped; and the tables gather every run file of that identity in the directory, so several
     processes can share one suite (each with its own ``scenarios``) and the last one to finish
@@ -82,18 +82,21 @@ def evaluate(agent_factory, scenarios, seeds: int, out_dir, progress: bool = Tru
 
     out = Path(out_dir)
     (out / "runs").mkdir(parents=True, exist_ok=True)
-    ident = dict(identity or {}) or {"agent": agent_factory().name}
-    key = hashlib.sha1(json.dumps(ident, sort_keys=True).encode()).hexdigest()[:8]
+    if resume and not identity:
+        raise ValueError("resume needs the agent's identity (which runs in the directory are its own)")
+    ident = dict(identity or {})  # without one: the name of the first agent built
     agent_name = ident.get("agent")
     with tqdm(total=len(scenarios) * seeds, unit="episode", desc="evaluate", disable=not progress) as bar:
         for name in scenarios:
             for seed in range(seeds):
-                run_file = out / "runs" / f"{name}_seed{seed}_{key}.json"
-                if resume and run_file.is_file() and json.loads(run_file.read_text()).get("identity") == ident:
-                    bar.update(1)
-                    continue
+                if resume:
+                    run_file = _run_file(out, name, seed, ident)
+                    if run_file.is_file() and json.loads(run_file.read_text()).get("identity") == ident:
+                        bar.update(1)
+                        continue
                 agent = agent_factory()
                 agent_name = agent.name
+                ident = ident or {"agent": agent.name}
                 video = None
                 if plots and seed == 0 and video_s > 0:
                     video = EpisodeVideo(out / f"{name}.mp4", agent, max_s=video_s)
@@ -106,7 +109,8 @@ def evaluate(agent_factory, scenarios, seeds: int, out_dir, progress: bool = Tru
                          "rt_p99_ms": float(np.percentile(res.response_time_s, 99) * 1e3)}
                 if hasattr(agent, "interventions"):
                     entry["supervisor"] = dict(agent.interventions)
-                _write_atomic(run_file, json.dumps({**entry, "identity": ident}, indent=2, default=float))
+                _write_atomic(_run_file(out, name, seed, ident), json.dumps({**entry, "identity": ident}, indent=2,
+                                                                         default=float))
                 if plots and seed == 0:
                     plot_trajectories(res, out / f"{name}_trajectory.png")
                     plot_time_series(res, out / f"{name}_errors.png")
@@ -121,6 +125,11 @@ def evaluate(agent_factory, scenarios, seeds: int, out_dir, progress: bool = Tru
     if plots:
         write_report(out)
     return result
+
+
+def _run_file(out: Path, scenario: str, seed: int, ident: dict) -> Path:
+    key = hashlib.sha1(json.dumps(ident, sort_keys=True).encode()).hexdigest()[:8]
+    return out / "runs" / f"{scenario}_seed{seed}_{key}.json"
 
 
 def _write_atomic(path: Path, text: str) -> None:
