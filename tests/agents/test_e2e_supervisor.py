@@ -165,3 +165,29 @@ def test_a_gap_estimate_that_jumps_away_is_capped_and_a_car_standing_close_waits
     off = next(r for r in rows[::-1] if gap_of(r) > sup.standstill_gap_m + 1.0)
     cmd = agent._guard(go, _out(agent, off, lead_x=12.0, lead_v=2.0), v=0.0, t_s=10.05)
     assert not agent._standing_close and cmd.accel_mps2 == 1.0
+
+
+def test_stray_mask_cells_do_not_set_the_geometric_range(tiny_config):
+    """A stray kept cell at the lens's far side meets the road behind the car (measured: a gap of
+    -24 m that stopped the car before a right-angle turn); a small second blob is not the lead either."""
+    agent = _agent(tiny_config)
+    gx = agent._ground_x
+    mid = gx.shape[1] // 2
+    col = gx[:, mid]
+    rows = np.flatnonzero(np.isfinite(col) & (col - 3.6 > 3.0) & (col - 3.6 < 7.0))
+    lead_row = rows[0]
+    keep = np.zeros(gx.shape, bool)
+    keep[lead_row - 2:lead_row + 1, mid - 3:mid + 4] = True  # the lead: a 3 x 7 blob
+    clean = agent._geometric_gap(EngineOutput(np.zeros((10, 2)), np.array([9.0, 0, 0]), 4.0, int(keep.sum()),
+                                              keep=keep.copy()), 0.0)
+    assert abs(clean - (col[lead_row] - 3.6)) < 0.5
+    behind = np.argwhere(np.isfinite(gx) & (gx < 0.0))
+    assert behind.size  # the 216-degree lens does see the road behind the camera
+    stray = keep.copy()
+    stray[tuple(behind[0])] = True
+    r, c = rows[-1] + 3, mid + 12  # a 2-cell blob on the road nearer than the lead
+    assert np.isfinite(gx[r, c]) and gx[r, c] - 3.6 < clean - 0.5
+    stray[r, c:c + 2] = True
+    got = agent._geometric_gap(EngineOutput(np.zeros((10, 2)), np.array([9.0, 0, 0]), 4.0, int(stray.sum()),
+                                            keep=stray), 0.05)
+    assert got == clean

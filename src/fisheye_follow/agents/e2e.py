@@ -10,7 +10,8 @@ when the lead was last seen close.
 
 The gap is the smaller of two estimates: the network's lead pose, and a camera-geometry range —
 the ray of every lifted mask cell meets the flat road at some distance, and the nearest of those
-is under the lead's lowest edge (corrected for that edge's height, ``lead_clearance_m``). The
+is under the lead's lowest edge (corrected for that edge's height, ``lead_clearance_m``), taken
+from the mask's largest connected blob and only where the road is met ahead of the bumper. The
 closing speed is the largest of the ego speed minus the network's lead speed, the shrink rate of
 the network's gap and that of the geometric range (lines fitted over the last
 ``range_rate_window_s``; the geometric range only within ``geometric_max_m``). The
@@ -136,8 +137,10 @@ class E2EAgent:
         """Bumper gap from where the lifted mask meets the road; updates the smoothed range rate."""
         if out.keep is None or self._ground_x is None or out.keep.shape != self._ground_x.shape:
             return None
-        hits = self._ground_x[out.keep]
-        hits = hits[np.isfinite(hits)]
+        hits = self._ground_x[_largest_blob(out.keep)]
+        # a lead's base cannot be behind the ego's own bumper (a far-side cell of the 216-degree lens
+        # meets the road behind the car: one such stray cell read as a gap of -24 m and stopped the car)
+        hits = hits[np.isfinite(hits) & (hits > EGO_CAR.front_bumper_x_m)]
         if hits.size == 0:
             self._ranges.clear()
             self._range_rate = 0.0
@@ -225,6 +228,18 @@ def load_e2e_agent(checkpoint, name: str = "e2e", device="cpu", supervisor: bool
     dev = torch.device(device)
     amp = autocast_dtype("auto", dev) if dev.type == "cuda" else None
     return E2EAgent(net, name=name, device=device, amp_dtype=amp, supervisor=sup)
+
+
+def _largest_blob(keep: np.ndarray) -> np.ndarray:
+    """``(Hf, Wf)`` bool: the largest 8-connected group of kept cells (the lead; a mask also keeps
+    stray cells elsewhere in the image, which must not set the geometric range)."""
+    from scipy import ndimage
+
+    labels, n = ndimage.label(keep, structure=np.ones((3, 3), bool))
+    if n <= 1:
+        return keep
+    sizes = np.bincount(labels.ravel())[1:]
+    return labels == (int(np.argmax(sizes)) + 1)
 
 
 def _mask_ground_range(cfg, clearance_m: float = 0.0) -> np.ndarray | None:
