@@ -232,7 +232,7 @@ def _add_backend_args(p) -> None:
                    help="export directory for --backend onnxruntime (exported there when empty; default: a "
                         "temporary one)")
     p.add_argument("--threads", type=int, default=None,
-                   help="PyTorch CPU threads (default: one per core); give 1 to each of several runs that share "
+                   help="CPU threads of PyTorch and onnxruntime (default: one per core); give 1 to each of several runs that share "
                         "the cores: oversubscribed threads made a step 20x slower here")
 
 

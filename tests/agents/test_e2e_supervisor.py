@@ -70,7 +70,7 @@ def test_a_gap_below_the_headway_floor_is_braked_back_unless_it_opens(tiny_confi
     agent._ground_x = None  # the network's pose only
     cruise = Command(accel_mps2=0.5, steer_rad=0.0)
     v = 5.0
-    floor = sup.min_gap_m + sup.min_headway_s * v  # 3.5 m at 5 m/s
+    floor = sup.headway_gap_m + sup.min_headway_s * v  # 3.5 m at 5 m/s
     from fisheye_follow.protocol import EGO_CAR, LEAD_CAR
 
     def at_gap(gap, lead_v):

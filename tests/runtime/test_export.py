@@ -185,3 +185,16 @@ def test_cli_export_of_a_checkpoint_and_the_agent_on_it(net, tmp_path):
     (tmp_path / "other" / "export.json").write_text(json.dumps({**info, "checkpoint_sha256": "0" * 64}))
     with pytest.raises(FisheyeFollowError, match="another checkpoint"):
         load_e2e_agent(ckpt, backend="onnxruntime", onnx_dir=tmp_path / "other")
+
+
+def test_onnxruntime_backend_takes_pytorchs_thread_count_by_default(exported):
+    """`--threads 1` sets PyTorch's count; an onnxruntime session left at its default would take every
+    core in each of several processes sharing them."""
+    out, _ = exported
+    before = torch.get_num_threads()
+    try:
+        torch.set_num_threads(1)
+        assert OrtBackend(out).encoder.get_session_options().intra_op_num_threads == 1
+        assert OrtBackend(out, threads=2).planner.get_session_options().intra_op_num_threads == 2
+    finally:
+        torch.set_num_threads(before)

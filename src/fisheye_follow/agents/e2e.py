@@ -3,7 +3,7 @@
 It sees only images, timestamps and odometry. The safety supervisor (beyond the paper, reported
 separately so the network's own performance stays visible) brakes when the lead's gap or
 time-to-collision falls below its limits (below ``soft_ttc_s`` gently, with the deceleration that
-matches the speeds in the gap left), or the gap below a speed-dependent floor (``min_gap_m +
+matches the speeds in the gap left), or the gap below a speed-dependent floor (``headway_gap_m +
 min_headway_s * v``) without opening, and slows the car to a stop when the lead is lost (no
 mask cells, or the engine reports a fault) for longer than ``lost_after_s`` — at once and hard
 when the lead was last seen close.
@@ -39,7 +39,8 @@ class SupervisorConfig:
     min_ttc_s: float = 1.5  # below: brake at least 1 m/s^2, harder if matching speeds needs it
     soft_ttc_s: float = 4.0  # below: brake early and gently, the deceleration that matches speeds ...
     soft_ttc_factor: float = 1.5  # ... times this (the lead may keep slowing)
-    min_headway_s: float = 0.5  # below min_gap_m + this * v and not opening: brake the deficit back
+    headway_gap_m: float = 2.0  # below this + min_headway_s * v and not opening: brake the deficit back
+    min_headway_s: float = 0.5
     headway_decel_per_m: float = 2.0  # m/s^2 of braking per metre below that floor
     lost_after_s: float = 0.5
     lost_decel_mps2: float = 2.5
@@ -179,7 +180,7 @@ class E2EAgent:
             a = min(a, need, -1.0)
         elif ttc < self.sup.soft_ttc_s:
             a = min(a, self.sup.soft_ttc_factor * need)
-        floor = self.sup.min_gap_m + self.sup.min_headway_s * v
+        floor = self.sup.headway_gap_m + self.sup.min_headway_s * v
         if gap < floor and closing > -0.3:  # too close for the speed, and the gap is not opening
             a = min(a, -self.sup.headway_decel_per_m * (floor - gap))
         if v < 0.3 and gap < self.sup.standstill_gap_m:

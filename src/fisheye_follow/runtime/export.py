@@ -465,7 +465,10 @@ class OrtBackend:
     name = "onnxruntime"
 
     def __init__(self, onnx_dir, threads: int | None = None):
+        """``threads``: onnxruntime's intra-op threads; default PyTorch's (what ``--threads`` sets), so
+        several processes sharing the cores do not each take all of them."""
         _require_onnx()
+        threads = threads or torch.get_num_threads()
         d = Path(onnx_dir)
         meta = d / META_FILE
         if not meta.exists():
