@@ -27,6 +27,22 @@ def test_sensor_noise_is_about_0_15_m_and_replays_after_reset():
     assert np.array_equal(np.array([sensor.measure(p)[0] for _ in range(5)]), poses[:5])
 
 
+def test_each_scenario_seed_draws_its_own_sensor_noise_and_replays_it():
+    p = SimpleNamespace(ego=VehicleState(0.0, 0.0, 0.0), lead=VehicleState(8.0, 0.0, 0.0, 4.0))
+    agent = RuleBasedAgent()
+
+    def noise(seed):
+        agent.seed_episode(seed)
+        agent.reset()
+        return np.array([agent.sensor.measure(p)[0] for _ in range(5)])
+
+    a0, a1 = noise(0), noise(1)
+    assert not np.allclose(a0, a1)
+    assert np.array_equal(noise(0), a0) and np.array_equal(noise(1), a1)
+    default = LeadSensor()
+    assert np.array_equal(a0, np.array([default.measure(p)[0] for _ in range(5)]))  # seed 0: as before
+
+
 def test_trail_fit_on_a_noisy_circle():
     """0.15 m noise on samples of a 9 m circle (U-turn size): the fit is within centimetres and
     its curvature is about 1/9."""

@@ -316,6 +316,11 @@ class RuleBasedAgent:
         self._fade = math.exp(-DT_S / config.lead_accel_fade_s)
         self.reset()
 
+    def seed_episode(self, seed: int) -> None:
+        """Draw this episode's sensor noise from ``sensor_seed + seed`` (the benchmark calls this with
+        the scenario seed before :meth:`reset`, so seeds differ in the noise too, and replay exactly)."""
+        self.sensor.seed = int(self.cfg.sensor_seed) + int(seed)
+
     def reset(self) -> None:
         self.sensor.reset()
         self.trail.reset()

@@ -34,7 +34,8 @@ def run_episode(agent, scenario: str, seed: int, image_size=DEFAULT_IMAGE_SIZE, 
 
     Non-privileged agents get observations without the privileged block. ``render`` defaults to
     whether the agent needs images (privileged agents do not). ``frame_callback(sim, obs, info)``
-    is called each step (for videos).
+    is called each step (for videos). An agent with a ``seed_episode(seed)`` method (the rule-based
+    baseline's simulated sensor) gets the scenario seed before its ``reset``.
     """
     from tqdm import tqdm
 
@@ -42,6 +43,8 @@ def run_episode(agent, scenario: str, seed: int, image_size=DEFAULT_IMAGE_SIZE, 
     needs_images = not getattr(agent, "privileged", False)
     do_render = needs_images if render is None else render
     sim = Simulation(world, config=SimConfig(image_size=tuple(image_size), render=do_render))
+    if hasattr(agent, "seed_episode"):  # agents with noise of their own draw it from the scenario seed
+        agent.seed_episode(seed)
     agent.reset()
     obs = sim.reset()
     rows = {k: [] for k in SERIES}
