@@ -26,10 +26,12 @@ def _agent(tiny_config):
     return E2EAgent(FollowNet(tiny_config().model, default_rig()), supervisor=SupervisorConfig())
 
 
-def _out(agent, row, lead_x=12.0, lead_v=4.0):
+def _out(agent, row, lead_x=12.0, lead_v=4.0, cells=1):
+    """The lead kept as ``cells`` cells of feature row ``row`` about the image's middle column."""
     keep = np.zeros(agent._ground_x.shape, bool)
-    keep[row, keep.shape[1] // 2] = True
-    return EngineOutput(np.zeros((10, 2)), np.array([lead_x, 0.0, 0.0]), lead_v, 1, keep=keep)
+    mid = keep.shape[1] // 2
+    keep[row, mid - cells // 2:mid - cells // 2 + cells] = True
+    return EngineOutput(np.zeros((10, 2)), np.array([lead_x, 0.0, 0.0]), lead_v, cells, keep=keep)
 
 
 def test_geometric_range_overrules_a_network_that_sees_the_lead_too_far(tiny_config):
@@ -128,7 +130,7 @@ def test_losing_a_close_lead_stops_the_car_until_the_lead_is_seen_farther_away(t
     n_far = int((sup.standstill_memory_s + 2.0) / 0.05)  # the capped gap needs a second to grow past the hold
     outputs = iter([_out(agent, near, lead_x=5.0, lead_v=0.0)] * 3 +
                    [EngineOutput(np.zeros((10, 2)), np.array([5.0, 0.0, 0.0]), 0.0, 0, keep=None)] * 3 +
-                   [_out(agent, near, lead_x=5.0, lead_v=0.0)] * 2 + [_out(agent, far, lead_x=14.0, lead_v=3.0)] * n_far)
+                   [_out(agent, near, lead_x=5.0, lead_v=0.0)] * 2 + [_out(agent, far, lead_x=14.0, lead_v=3.0, cells=9)] * n_far)
     agent.engine.step = lambda *a, **k: next(outputs)
     agent.follower.command = lambda *a, **k: Command(accel_mps2=1.0, steer_rad=0.0)
     accels = []
@@ -163,7 +165,12 @@ def test_a_gap_estimate_that_jumps_away_is_capped_and_a_car_standing_close_waits
     assert cmd.accel_mps2 < 0
     # the lead moves off: its base shows on the road beyond the standstill gap, and the car may go
     off = next(r for r in rows[::-1] if gap_of(r) > sup.standstill_gap_m + 1.0)
-    cmd = agent._guard(go, _out(agent, off, lead_x=12.0, lead_v=2.0), v=0.0, t_s=10.05)
+    # a fragment of three cells up there is no lead whose base shows (measured: a lead 1.6 m ahead
+    # kept 4-12 cells far up its body): the car keeps standing
+    for k in range(5):
+        cmd = agent._guard(go, _out(agent, off, lead_x=12.0, lead_v=2.0, cells=3), v=0.0, t_s=10.0 + 0.05 * k)
+        assert agent._standing_close and cmd.accel_mps2 < 0
+    cmd = agent._guard(go, _out(agent, off, lead_x=12.0, lead_v=2.0, cells=9), v=0.0, t_s=10.3)
     assert not agent._standing_close and cmd.accel_mps2 == 1.0
 
 

@@ -51,6 +51,8 @@ class SupervisorConfig:
     standstill_gap_m: float = 3.5  # a (nearly) standing ego closer than this waits until the lead's base
     # is seen on the road beyond it (a lead right in front hides its base under the bonnet, and the
     # network's estimates of what is left of it read metres too far)
+    release_cells_fraction: float = 0.008  # the two latches open only on a mask of at least this share of
+    # the feature cells (20 of the default 40 x 64; a lead 3-6 m ahead keeps 30-70)
     standstill_memory_s: float = 3.0  # the gap estimates kept for the cap below
     gap_growth_mps: float = 1.0  # the gap may grow at most this fast: an estimate that jumps farther is capped
     lost_cells_fraction: float = 0.25  # a close lead whose mask shrinks below this share of its
@@ -107,9 +109,9 @@ class E2EAgent:
             close = self.last_gap_m is not None and self.last_gap_m < self.sup.lost_close_gap_m
             if not seen and close:
                 self._lost_close = True
-            if self._lost_close and seen:  # released once the lead is seen and its base not close
+            if self._lost_close and seen:  # released once the lead is seen whole and its base not close
                 geo = self._geometric_gap(out, obs.t_s)
-                self._lost_close = geo is not None and geo < self.sup.lost_close_gap_m
+                self._lost_close = not (self._whole(out) and geo is not None and geo >= self.sup.lost_close_gap_m)
             if self._lost_close or (not seen and lost_for > self.sup.lost_after_s):
                 self.interventions["lead_lost"] += 1
                 return self._slow_down(v, self.sup.lost_close_decel_mps2 if self._lost_close else
@@ -128,6 +130,12 @@ class E2EAgent:
         close = self.last_gap_m is not None and self.last_gap_m < self.sup.lost_close_gap_m
         recent = float(np.median([c[1] for c in self._cells]))
         return close and len(self._cells) >= 5 and cells < self.sup.lost_cells_fraction * recent
+
+    def _whole(self, out: EngineOutput) -> bool:
+        """Enough of a lead kept to trust its lowest cells as its base: a lead right in front leaves
+        fragments of a few cells (measured: 4-12 of 2,560), whose lowest row meets the road metres
+        beyond the real bumper and released a car standing 1.6 m behind a stopped lead."""
+        return out.keep is not None and out.mask_cells >= self.sup.release_cells_fraction * out.keep.size
 
     def _slow_down(self, v: float, decel_mps2: float | None = None) -> Command:
         a = -(decel_mps2 or self.sup.lost_decel_mps2) if v > 0.05 else -1.0
@@ -176,7 +184,10 @@ class E2EAgent:
         ttc = gap / closing if closing > 0.1 else np.inf
         a = cmd.accel_mps2
         need = -closing * closing / (2 * max(gap - 0.5, 0.1)) if closing > 0 else -1.5
-        if gap < self.sup.min_gap_m or ttc < self.sup.min_ttc_s:
+        if gap < self.sup.min_gap_m:  # this close, stop before the lead as if it stood (its speed reads
+            # late, and nearer than about 2 m its base is under the bonnet: the range cannot shrink further)
+            a = min(a, need, -v * v / (2 * max(gap - 0.5, 0.1)), -1.0)
+        elif ttc < self.sup.min_ttc_s:
             a = min(a, need, -1.0)
         elif ttc < self.sup.soft_ttc_s:
             a = min(a, self.sup.soft_ttc_factor * need)
@@ -185,7 +196,7 @@ class E2EAgent:
             a = min(a, -self.sup.headway_decel_per_m * (floor - gap))
         if v < 0.3 and gap < self.sup.standstill_gap_m:
             self._standing_close = True
-        if self._standing_close and geo is not None and geo >= self.sup.standstill_gap_m:
+        if self._standing_close and geo is not None and geo >= self.sup.standstill_gap_m and self._whole(out):
             self._standing_close = False  # the lead's base is on the road beyond: it has moved off
         if self._standing_close:
             a = min(a, -1.0)  # standing close behind the lead: wait until it moves off
