@@ -3,10 +3,13 @@
 It sees only images, timestamps and odometry. The safety supervisor (beyond the paper, reported
 separately so the network's own performance stays visible) brakes when the lead's gap or
 time-to-collision falls below its limits (below ``soft_ttc_s`` gently, with the deceleration that
-matches the speeds in the gap left), or the gap below a speed-dependent floor (``headway_gap_m +
+matches the speeds in the gap left; below ``min_gap_m`` enough to stop before the lead as if it
+stood), or the gap below a speed-dependent floor (``headway_gap_m +
 min_headway_s * v``) without opening, and slows the car to a stop when the lead is lost (no
 mask cells, or the engine reports a fault) for longer than ``lost_after_s`` — at once and hard
-when the lead was last seen close.
+when the lead was last seen close. A car stopped close behind the lead, or one that lost a close
+lead, waits until a whole lead (``release_cells_fraction`` of the mask cells) shows its base on
+the road far enough ahead.
 
 The gap is the smaller of two estimates: the network's lead pose, and a camera-geometry range —
 the ray of every lifted mask cell meets the flat road at some distance, and the nearest of those
