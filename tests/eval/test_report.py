@@ -141,3 +141,18 @@ def test_runs_are_kept_per_episode_merged_by_identity_and_resumed(tmp_path):
     assert [r["scenario"] for r in other["runs"]] == ["brake_5"]
     mine = evaluate(must_not_run, ["brake_5"], 1, tmp_path, progress=False, plots=False, identity=me, resume=True)
     assert mine["runs"] == res["runs"]  # both kept side by side
+
+
+def test_tables_say_over_how_many_runs_each_mean_is():
+    from fisheye_follow.eval.benchmark import summarise, tables_markdown
+
+    def run(seed, collision, pbd):
+        return {"scenario": "brake_5", "seed": seed, "avg_long_m": 1.0, "max_long_m": 2.0 + seed, "avg_lat_m": 0.1,
+                "max_lat_m": 0.2, "uj_per_km": 10.0, "pbd_m": pbd, "collision": collision, "tracking_kept": not collision,
+                "rt_median_ms": 30.0, "rt_p99_ms": 40.0}
+
+    s = summarise([run(0, None, 2.0), run(1, "lead", None), run(2, None, 3.0)])
+    assert s["brake_5"]["seeds"] == 3 and s["brake_5"]["collisions"] == 1
+    assert s["brake_5"]["pbd_m"] == 2.5  # the mean over the runs that stopped without a collision
+    md = tables_markdown({"e2e": s})
+    assert "| e2e | brake_5 | 30.0 / 40.0 | 10.0 | 3.00 | 2.50 | 1 / 3 |" in md

@@ -172,41 +172,46 @@ def _f(v, nd=2):
     return "-" if v is None else f"{v:.{nd}f}"
 
 
+def _runs(r: dict) -> str:
+    """``collisions / runs`` of one scenario's summary (how many seeds each mean is over)."""
+    return f"{r['collisions']} / {r['seeds']}" if "seeds" in r else str(r["collisions"])
+
+
 def tables_markdown(summaries: dict[str, dict]) -> str:
     """Paper-style tables for one or more agents (``{agent: summarise(...)}``)."""
     lines = ["## Table I: following errors on the route (m)", "",
-             "| agent | avg long | max long | avg lat | max lat | UJ/km | collisions |", "|---|---|---|---|---|---|---|"]
+             "| agent | avg long | max long | avg lat | max lat | UJ/km | collisions / runs |", "|---|---|---|---|---|---|---|"]
     for a, s in summaries.items():
         r = s.get("route")
         if r:
             lines.append(f"| {a} | {_f(r['avg_long_m'])} | {_f(r['max_long_m'])} | {_f(r['avg_lat_m'])} | "
-                         f"{_f(r['max_lat_m'])} | {_f(r['uj_per_km'], 1)} | {r['collisions']} |")
+                         f"{_f(r['max_lat_m'])} | {_f(r['uj_per_km'], 1)} | {_runs(r)} |")
     lines += ["", "## Table II: lateral accuracy (avg / max e_lat, m)", "",
               "| agent | " + " | ".join(LATERAL) + " |", "|---|" + "---|" * len(LATERAL)]
     for a, s in summaries.items():
         cells = [f"{_f(s[n]['avg_lat_m'])} / {_f(s[n]['max_lat_m'])}" if n in s else "-" for n in LATERAL]
         lines.append(f"| {a} | " + " | ".join(cells) + " |")
     lines += ["", "## Table III: braking", "",
-              "| agent | scenario | RT median / p99 (ms) | UJ/km | max e_long (m) | PBD (m) | collisions |",
+              "| agent | scenario | RT median / p99 (ms) | UJ/km | max e_long (m) | PBD (m) | collisions / runs |",
               "|---|---|---|---|---|---|---|"]
     for a, s in summaries.items():
         for n in BRAKING:
             if n in s:
                 r = s[n]
                 lines.append(f"| {a} | {n} | {_f(r['rt_median_ms'], 1)} / {_f(r['rt_p99_ms'], 1)} | "
-                             f"{_f(r['uj_per_km'], 1)} | {_f(r['max_long_m'])} | {_f(r['pbd_m'])} | {r['collisions']} |")
+                             f"{_f(r['uj_per_km'], 1)} | {_f(r['max_long_m'])} | {_f(r['pbd_m'])} | {_runs(r)} |")
     lines += ["", "## Sudden acceleration", "", "| agent | scenario | max e_long (m) | tracking kept |", "|---|---|---|---|"]
     for a, s in summaries.items():
         for n in ACCEL:
             if n in s:
                 lines.append(f"| {a} | {n} | {_f(s[n]['max_long_m'])} | {s[n]['tracking_kept']:.0%} |")
     lines += ["", "## Weather and challenging scenarios", "",
-              "| agent | scenario | avg long | max long | avg lat | max lat | collisions | tracking kept |",
+              "| agent | scenario | avg long | max long | avg lat | max lat | collisions / runs | tracking kept |",
               "|---|---|---|---|---|---|---|---|"]
     for a, s in summaries.items():
         for n in WEATHER[1:] + ("narrow", "dense"):
             if n in s:
                 r = s[n]
                 lines.append(f"| {a} | {n} | {_f(r['avg_long_m'])} | {_f(r['max_long_m'])} | {_f(r['avg_lat_m'])} | "
-                             f"{_f(r['max_lat_m'])} | {r['collisions']} | {r['tracking_kept']:.0%} |")
+                             f"{_f(r['max_lat_m'])} | {_runs(r)} | {r['tracking_kept']:.0%} |")
     return "\n".join(lines) + "\n"
