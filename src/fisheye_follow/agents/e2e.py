@@ -87,6 +87,7 @@ class E2EAgent:
         self.last_gap_m: float | None = None
         self._ranges: list[tuple[float, float]] = []  # (t_s, geometric gap) over the rate window
         self._range_rate = 0.0  # d(gap)/dt (m/s; negative: closing)
+        self._geo_of: tuple = (None, None, None)  # (output, t_s, its geometric gap) of the last call
         self._cells: list[tuple[float, int]] = []  # (t_s, lifted mask cells) over the last second
         self._net_gaps: list[tuple[float, float]] = []  # (t_s, the network's gap) over the rate window
         self._gaps: list[tuple[float, float]] = []  # (t_s, gap used) over the standstill memory
@@ -146,7 +147,15 @@ class E2EAgent:
         return self.last_cmd
 
     def _geometric_gap(self, out: EngineOutput, t_s: float) -> float | None:
-        """Bumper gap from where the lifted mask meets the road; updates the smoothed range rate."""
+        """Bumper gap from where the lifted mask meets the road; updates the smoothed range rate.
+        Computed once per step (the lost-lead release and the guard both ask for it)."""
+        if self._geo_of[0] is out and self._geo_of[1] == t_s:
+            return self._geo_of[2]
+        gap = self._measure_geometric_gap(out, t_s)
+        self._geo_of = (out, t_s, gap)
+        return gap
+
+    def _measure_geometric_gap(self, out: EngineOutput, t_s: float) -> float | None:
         if out.keep is None or self._ground_x is None or out.keep.shape != self._ground_x.shape:
             return None
         hits = self._ground_x[_largest_blob(out.keep)]
@@ -186,10 +195,11 @@ class E2EAgent:
         self.last_gap_m = gap
         ttc = gap / closing if closing > 0.1 else np.inf
         a = cmd.accel_mps2
-        need = -closing * closing / (2 * max(gap - 0.5, 0.1)) if closing > 0 else -1.5
+        room = max(gap - 0.5, 0.1)  # braking distance left, with half a metre to spare
+        need = -closing * closing / (2 * room) if closing > 0 else -1.5
         if gap < self.sup.min_gap_m:  # this close, stop before the lead as if it stood (its speed reads
             # late, and nearer than about 2 m its base is under the bonnet: the range cannot shrink further)
-            a = min(a, need, -v * v / (2 * max(gap - 0.5, 0.1)), -1.0)
+            a = min(a, need, -v * v / (2 * room), -1.0)
         elif ttc < self.sup.min_ttc_s:
             a = min(a, need, -1.0)
         elif ttc < self.sup.soft_ttc_s:

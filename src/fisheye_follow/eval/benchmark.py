@@ -172,7 +172,7 @@ def _f(v, nd=2):
     return "-" if v is None else f"{v:.{nd}f}"
 
 
-def _runs(r: dict) -> str:
+def _collisions_cell(r: dict) -> str:
     """``collisions / runs`` of one scenario's summary (how many seeds each mean is over)."""
     return f"{r['collisions']} / {r['seeds']}" if "seeds" in r else str(r["collisions"])
 
@@ -185,7 +185,7 @@ def tables_markdown(summaries: dict[str, dict]) -> str:
         r = s.get("route")
         if r:
             lines.append(f"| {a} | {_f(r['avg_long_m'])} | {_f(r['max_long_m'])} | {_f(r['avg_lat_m'])} | "
-                         f"{_f(r['max_lat_m'])} | {_f(r['uj_per_km'], 1)} | {_runs(r)} |")
+                         f"{_f(r['max_lat_m'])} | {_f(r['uj_per_km'], 1)} | {_collisions_cell(r)} |")
     lines += ["", "## Table II: lateral accuracy (avg / max e_lat, m)", "",
               "| agent | " + " | ".join(LATERAL) + " |", "|---|" + "---|" * len(LATERAL)]
     for a, s in summaries.items():
@@ -199,7 +199,7 @@ def tables_markdown(summaries: dict[str, dict]) -> str:
             if n in s:
                 r = s[n]
                 lines.append(f"| {a} | {n} | {_f(r['rt_median_ms'], 1)} / {_f(r['rt_p99_ms'], 1)} | "
-                             f"{_f(r['uj_per_km'], 1)} | {_f(r['max_long_m'])} | {_f(r['pbd_m'])} | {_runs(r)} |")
+                             f"{_f(r['uj_per_km'], 1)} | {_f(r['max_long_m'])} | {_f(r['pbd_m'])} | {_collisions_cell(r)} |")
     lines += ["", "## Sudden acceleration", "", "| agent | scenario | max e_long (m) | tracking kept |", "|---|---|---|---|"]
     for a, s in summaries.items():
         for n in ACCEL:
@@ -213,5 +213,5 @@ def tables_markdown(summaries: dict[str, dict]) -> str:
             if n in s:
                 r = s[n]
                 lines.append(f"| {a} | {n} | {_f(r['avg_long_m'])} | {_f(r['max_long_m'])} | {_f(r['avg_lat_m'])} | "
-                             f"{_f(r['max_lat_m'])} | {_runs(r)} | {r['tracking_kept']:.0%} |")
+                             f"{_f(r['max_lat_m'])} | {_collisions_cell(r)} | {r['tracking_kept']:.0%} |")
     return "\n".join(lines) + "\n"
