@@ -7,14 +7,17 @@ import pytest
 from fisheye_follow.errors import FisheyeFollowError
 from fisheye_follow.model.config import config_from_dict, load_config
 
-CONFIGS = sorted((Path(__file__).parents[2] / "configs").glob("*.yaml"))
+from dataclasses import asdict
+
+CONFIG_DIR = Path(__file__).parents[2] / "configs"
+CONFIGS = sorted(CONFIG_DIR.rglob("*.yaml"))
 
 
-@pytest.mark.parametrize("path", CONFIGS, ids=[p.stem for p in CONFIGS])
+@pytest.mark.parametrize("path", CONFIGS, ids=[str(p.relative_to(CONFIG_DIR)) for p in CONFIGS])
 def test_shipped_configs_load(path):
     cfg = load_config(path)
     assert cfg.model.image_size[0] % 32 == 0
-    if path.stem == "no_mask":
+    if path.stem == "no_mask":  # from scratch (configs/) and fine-tuned (configs/ablations/)
         assert cfg.model.use_mask is False
     if path.stem == "single_frame":
         assert cfg.model.sampler == "single"
@@ -29,3 +32,22 @@ def test_config_errors_are_clear(tmp_path):
         config_from_dict({"train": {"lr": "fast"}})
     with pytest.raises(FisheyeFollowError, match="not found"):
         load_config(tmp_path / "nope.yaml")
+
+
+# what each fine-tuned ablation may change with respect to the control run of the same recipe
+ABLATION_CHANGES = {
+    "fixed_interval": {"sampler": "fixed"},
+    "single_frame": {"sampler": "single", "n_history": 0, "velocity_interval_s": 0.0},
+    "no_mask": {"use_mask": False},
+}
+
+
+@pytest.mark.parametrize("name", sorted(ABLATION_CHANGES))
+def test_each_ablation_differs_from_its_control_in_its_input_only(name):
+    control = load_config(CONFIG_DIR / "ablations" / "dynamic.yaml")
+    ablation = load_config(CONFIG_DIR / "ablations" / f"{name}.yaml")
+    assert asdict(ablation.train) == asdict(control.train)  # same data, steps, frozen parts, seed
+    a, c = asdict(ablation.model), asdict(control.model)
+    changed = {k: a[k] for k in a if a[k] != c[k]}
+    assert changed == ABLATION_CHANGES[name]
+    assert control.model.sampler == "dynamic" and control.model.use_mask

@@ -48,7 +48,9 @@ def make_agent(name: str, checkpoint=None, supervisor: bool = True, backend: str
             raise FisheyeFollowError(f"agent {name} needs --checkpoint (its own trained network)")
         from ..agents.e2e import load_e2e_agent
 
-        return load_e2e_agent(checkpoint, name=name, supervisor=supervisor, backend=backend, onnx_dir=onnx_dir)
+        agent = load_e2e_agent(checkpoint, name=name, supervisor=supervisor, backend=backend, onnx_dir=onnx_dir)
+        _check_ablation(name, agent.engine.cfg, checkpoint)
+        return agent
     if name == "multi-stage":  # checkpoint: the perception network; the planner: the shipped one by default
         if checkpoint is None:
             from ..model.shipped import shipped_checkpoint
@@ -60,6 +62,22 @@ def make_agent(name: str, checkpoint=None, supervisor: bool = True, backend: str
                                       onnx_dir=onnx_dir)
     raise FisheyeFollowError(f"unknown agent {name!r}; known: expert, expert-plan, rule-based, e2e, no-mask, "
                              "fixed-interval, single-frame, multi-stage")
+
+
+# what the network of each ablation agent must have been trained with (the name goes into the tables)
+ABLATION_MODELS = {"no-mask": {"use_mask": False}, "fixed-interval": {"sampler": "fixed"},
+                   "single-frame": {"sampler": "single"}}
+
+
+def _check_ablation(name: str, model_cfg, checkpoint) -> None:
+    """Refuse to label a network with an ablation it was not trained as (or the reverse)."""
+    from ..errors import FisheyeFollowError
+
+    want = ABLATION_MODELS.get(name, {"use_mask": True, "sampler": "dynamic"})
+    got = {k: getattr(model_cfg, k) for k in want}
+    if got != want:
+        raise FisheyeFollowError(f"agent {name}: checkpoint {checkpoint} was trained with {got}, "
+                                 f"agent {name} needs {want}; pick the agent that matches it")
 
 
 def evaluate(agent_factory, scenarios, seeds: int, out_dir, progress: bool = True, plots: bool = True,

@@ -1,0 +1,37 @@
+"""make_agent labels a network with an ablation only when it was trained as that ablation."""
+
+import pytest
+import torch
+
+from fisheye_follow.camera import default_rig
+from fisheye_follow.errors import FisheyeFollowError
+from fisheye_follow.eval.benchmark import make_agent
+from fisheye_follow.model.config import Config, config_from_dict
+from fisheye_follow.model.network import FollowNet
+from fisheye_follow.model.train import save_checkpoint
+
+from conftest import TINY_MODEL
+
+
+def _checkpoint(tmp_path, **model):
+    torch.manual_seed(0)
+    cfg = config_from_dict({"model": {**TINY_MODEL, **model}})
+    net = FollowNet(cfg.model, default_rig())
+    return save_checkpoint(tmp_path / "c.pt", net, None, None, 0, Config(model=net.cfg))
+
+
+@pytest.mark.parametrize("name, model", [("no-mask", {"use_mask": False}), ("fixed-interval", {"sampler": "fixed"}),
+                                         ("single-frame", {"sampler": "single", "n_history": 0})])
+def test_an_ablation_agent_needs_a_network_trained_as_that_ablation(tmp_path, name, model):
+    ckpt = _checkpoint(tmp_path, **model)
+    assert make_agent(name, ckpt).name == name
+    with pytest.raises(FisheyeFollowError, match="pick the agent that matches it"):
+        make_agent("e2e", ckpt)  # an ablation's network must not appear in the tables as e2e
+
+
+def test_the_full_network_is_not_an_ablation(tmp_path):
+    ckpt = _checkpoint(tmp_path)
+    assert make_agent("e2e", ckpt).name == "e2e"
+    for name in ("no-mask", "fixed-interval", "single-frame"):
+        with pytest.raises(FisheyeFollowError, match=f"agent {name}: checkpoint .* was trained with"):
+            make_agent(name, ckpt)
