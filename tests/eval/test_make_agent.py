@@ -24,9 +24,18 @@ def _checkpoint(tmp_path, **model):
                                          ("single-frame", {"sampler": "single", "n_history": 0})])
 def test_an_ablation_agent_needs_a_network_trained_as_that_ablation(tmp_path, name, model):
     ckpt = _checkpoint(tmp_path, **model)
-    assert make_agent(name, ckpt).name == name
+    assert make_agent(name, ckpt, supervisor=False).name == name
     with pytest.raises(FisheyeFollowError, match="pick the agent that matches it"):
-        make_agent("e2e", ckpt)  # an ablation's network must not appear in the tables as e2e
+        make_agent("e2e", ckpt, supervisor=False)  # an ablation's network must not appear in the tables as e2e
+
+
+def test_the_supervisor_refuses_a_network_that_lifts_every_cell(tmp_path):
+    """Its geometric range is the nearest road under the lifted cells: with every cell lifted that
+    is the road under the bonnet, and the car would never move."""
+    ckpt = _checkpoint(tmp_path, use_mask=False)
+    with pytest.raises(FisheyeFollowError, match="--no-supervisor"):
+        make_agent("no-mask", ckpt)
+    assert make_agent("fixed-interval", _checkpoint(tmp_path, sampler="fixed")).sup.enabled
 
 
 def test_the_full_network_is_not_an_ablation(tmp_path):

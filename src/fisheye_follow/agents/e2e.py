@@ -73,6 +73,12 @@ class E2EAgent:
         """``net``: a FollowNet or a streaming-engine backend (see :class:`StreamingEngine`)."""
         self.name = name
         self.engine = StreamingEngine(net, device, amp_dtype)
+        if supervisor.enabled and not self.engine.cfg.use_mask:
+            from ..errors import FisheyeFollowError
+
+            raise FisheyeFollowError("the supervisor ranges and tracks the lead by the mask that the network "
+                                     "lifts, and a network without the semantic mask lifts every cell: run it "
+                                     "with --no-supervisor")
         self.follower = WaypointFollower()
         self.sup = supervisor
         self._ground_x = _mask_ground_range(self.engine.cfg, supervisor.lead_clearance_m)
