@@ -167,7 +167,7 @@ def _cmd_evaluate(args) -> int:
     scenarios = args.scenarios or SUITES[args.suite]
     _set_threads(args)
     onnx_dir = _onnx_dir(args, args.agent)
-    make_agent(args.agent, args.checkpoint, backend=args.backend, onnx_dir=onnx_dir)  # fail early on a bad agent
+    make_agent(args.agent, args.checkpoint, not args.no_supervisor, args.backend, onnx_dir)  # fail early on a bad agent
     identity = {"agent": args.agent, "checkpoint": str(args.checkpoint) if args.checkpoint else "shipped",
                 "supervisor": not args.no_supervisor, "backend": args.backend}
     result = evaluate(lambda: make_agent(args.agent, args.checkpoint, not args.no_supervisor, args.backend, onnx_dir),

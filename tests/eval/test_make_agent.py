@@ -44,3 +44,15 @@ def test_the_full_network_is_not_an_ablation(tmp_path):
     for name in ("no-mask", "fixed-interval", "single-frame"):
         with pytest.raises(FisheyeFollowError, match=f"agent {name}: checkpoint .* was trained with"):
             make_agent(name, ckpt)
+
+
+def test_evaluate_takes_the_no_mask_network_only_without_the_supervisor(tmp_path, capsys):
+    from fisheye_follow.cli import main
+
+    ckpt = _checkpoint(tmp_path, use_mask=False)
+    args = ["evaluate", "--agent", "no-mask", "--checkpoint", str(ckpt), "--scenarios", "nope", "--seeds", "1",
+            "--out", str(tmp_path / "ev")]
+    assert main(args) == 2
+    assert "--no-supervisor" in capsys.readouterr().err
+    assert main(args + ["--no-supervisor"]) == 2  # past the agent check: fails on the scenario name
+    assert "unknown scenario 'nope'" in capsys.readouterr().err

@@ -223,3 +223,17 @@ def test_lead_and_driven_path_together():
     _, lat = route.project(pts)
     assert np.abs(lat).max() < 0.15
     assert path.s_end_m == pytest.approx(5.0 * 20.0, abs=0.3)
+
+
+def test_a_hint_beyond_the_end_of_the_path_projects_onto_the_extended_end_segment():
+    """An ego bumper that got level with the lead (no overlap: it passed beside it) leaves a hint
+    beyond the driven path's last point; the window then starts past the end. That crashed the
+    evaluation (argmin of an empty window) instead of measuring a negative gap."""
+    path = DrivenPath()
+    for x in np.arange(0.0, 20.0, 0.25):
+        path.append((x, 0.0))
+    end = path.s_end_m
+    s, lat = path.project((end + 3.0, 0.5), hint_s=end + 10.0)
+    assert s == pytest.approx(end + 3.0, abs=1e-6) and lat == pytest.approx(0.5, abs=1e-6)
+    s_line, _ = Polyline.from_points([(0.0, 0.0), (1.0, 0.0), (2.0, 0.0)]).project((5.0, 0.0), s_min=4.0, s_max=6.0)
+    assert float(s_line) == pytest.approx(5.0)

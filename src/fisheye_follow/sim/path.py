@@ -76,6 +76,7 @@ class Polyline:
             return np.zeros(shape), np.linalg.norm(d, axis=-1).reshape(shape)
         lo = 0 if s_min is None else max(0, int(np.searchsorted(self.s, s_min, side="right")) - 1)
         hi = len(self.xy) - 1 if s_max is None else min(len(self.xy) - 1, int(np.searchsorted(self.s, s_max)) + 1)
+        lo = min(lo, len(self.xy) - 2)  # a window starting beyond the last point: search the end segment
         hi = max(hi, lo + 1)
         a = self.xy[lo:hi]  # segment starts (S, 2)
         b = self.xy[lo + 1:hi + 1]
