@@ -1,13 +1,12 @@
 """Every shipped config loads; bad configs fail with a clear message."""
 
+from dataclasses import asdict
 from pathlib import Path
 
 import pytest
 
 from fisheye_follow.errors import FisheyeFollowError
 from fisheye_follow.model.config import config_from_dict, load_config
-
-from dataclasses import asdict
 
 CONFIG_DIR = Path(__file__).parents[2] / "configs"
 CONFIGS = sorted(CONFIG_DIR.rglob("*.yaml"))

@@ -23,6 +23,9 @@ LATERAL = ("roundabout", "right_angle", "u_turn")
 BRAKING = ("brake_3.5", "brake_5")
 ACCEL = ("accel_10_20", "accel_0_20")
 WEATHER = ("route", "route_dusk", "route_night", "route_rain")
+# what the network of each ablation agent must have been trained with (the name goes into the tables)
+ABLATION_MODELS = {"no-mask": {"use_mask": False}, "fixed-interval": {"sampler": "fixed"},
+                   "single-frame": {"sampler": "single"}}
 
 
 def make_agent(name: str, checkpoint=None, supervisor: bool = True, backend: str = "torch", onnx_dir=None,
@@ -43,7 +46,7 @@ def make_agent(name: str, checkpoint=None, supervisor: bool = True, backend: str
         from ..model.shipped import shipped_checkpoint
 
         checkpoint = shipped_checkpoint()
-    if name in ("e2e", "no-mask", "fixed-interval", "single-frame"):
+    if name == "e2e" or name in ABLATION_MODELS:
         if checkpoint is None:
             raise FisheyeFollowError(f"agent {name} needs --checkpoint (its own trained network)")
         from ..agents.e2e import load_e2e_agent
@@ -62,11 +65,6 @@ def make_agent(name: str, checkpoint=None, supervisor: bool = True, backend: str
                                       onnx_dir=onnx_dir)
     raise FisheyeFollowError(f"unknown agent {name!r}; known: expert, expert-plan, rule-based, e2e, no-mask, "
                              "fixed-interval, single-frame, multi-stage")
-
-
-# what the network of each ablation agent must have been trained with (the name goes into the tables)
-ABLATION_MODELS = {"no-mask": {"use_mask": False}, "fixed-interval": {"sampler": "fixed"},
-                   "single-frame": {"sampler": "single"}}
 
 
 def _check_ablation(name: str, model_cfg, checkpoint) -> None:
