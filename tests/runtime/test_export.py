@@ -187,6 +187,40 @@ def test_cli_export_of_a_checkpoint_and_the_agent_on_it(net, tmp_path):
         load_e2e_agent(ckpt, backend="onnxruntime", onnx_dir=tmp_path / "other")
 
 
+def test_the_frame_encoder_is_exact_on_several_threads(net, exported):
+    """onnxruntime's ScatterND(add) races between intra-op threads (it lost points of a BEV cell: 0.2
+    off a BEV of 1.7 in one frame of 12). The graph has no scatter, and on two threads every repeat
+    of every frame matches PyTorch."""
+    import onnx
+
+    out, _ = exported
+    ops = {n.op_type for n in onnx.load(str(out / "frame_encoder.onnx")).graph.node}
+    assert not {"ScatterND", "ScatterElements", "Scatter"} & ops and "CumSum" in ops
+    enc = OrtBackend(out, threads=2)
+    for img, _, _ in frames(12, seed=5):
+        x = torch.from_numpy(img).permute(2, 0, 1).float()[None] / 255
+        ref = net.encode_frame(x)["bev"]
+        for _ in range(3):
+            got = enc.encode(x)["bev"]
+            torch.testing.assert_close(got, ref, atol=PARITY_ATOL, rtol=0)
+
+
+def test_an_export_of_an_older_format_is_redone_in_place(net, tmp_path):
+    from fisheye_follow.model.config import Config
+    from fisheye_follow.runtime.export import FORMAT, ensure_onnx
+
+    ckpt = save_checkpoint(tmp_path / "c.pt", net, None, None, 0, Config(model=net.cfg))
+    out = tmp_path / "onnx"
+    export_onnx(ckpt, out, frames=list(frames(2)), lead_ahead_m=LEAD_AHEAD_M)
+    meta = out / "export.json"
+    meta.write_text(json.dumps({**json.loads(meta.read_text()), "format": "fisheye-follow-onnx-1"}))
+    with pytest.raises(Exception, match="format 'fisheye-follow-onnx-1', this version reads"):
+        OrtBackend(out)
+    assert ensure_onnx(ckpt, out, frames=list(frames(2)), lead_ahead_m=LEAD_AHEAD_M) == out
+    assert json.loads(meta.read_text())["format"] == FORMAT
+    OrtBackend(out, threads=1)
+
+
 def test_onnxruntime_backend_takes_pytorchs_thread_count_by_default(exported):
     """`--threads 1` sets PyTorch's count; an onnxruntime session left at its default would take every
     core in each of several processes sharing them."""

@@ -9,8 +9,9 @@
   gathers the kept cells with ``nonzero`` (a data-dependent shape); the graph uses
   :class:`DensePool` instead: every frustum point that falls in the grid (a fixed set, known from the
   camera) is weighted by its depth probability and its *masked* feature and summed into its BEV cell
-  with one scatter-add (``ScatterND`` with ``reduction="add"``, opset 16). Cells outside the mask
-  carry zero features, so the sum is the same. The 1x1 channel reduction (linear, no bias) is applied
+  as a segment sum over the points sorted by cell (``CumSum`` and two ``Gather``; no scatter-add,
+  whose onnxruntime kernel races between threads). Cells outside the mask carry zero features, so
+  the sum is the same. The 1x1 channel reduction (linear, no bias) is applied
   before the pooling instead of after it (they commute): half the channels to scatter.
 * ``fusion_planner.onnx`` (:class:`FusionPlanner`): ``bev_current (1, C', NX, NY)``,
   ``bev_history (1, N, C', NX, NY)`` oldest first, ``history_rel (1, N, 3)``, ``bev_velocity``,
@@ -47,7 +48,7 @@ from ..model.config import ModelConfig, as_plain, config_from_dict
 from ..model.geometry import BevGrid
 from ..model.network import FollowNet
 
-FORMAT = "fisheye-follow-onnx-1"
+FORMAT = "fisheye-follow-onnx-2"  # 2: the pooling is a segment sum (1: a racy ScatterND)
 META_FILE = "export.json"
 ENCODER_FILE = "frame_encoder.onnx"
 PLANNER_FILE = "fusion_planner.onnx"
@@ -59,27 +60,19 @@ ATOL, RTOL = 1e-4, 1e-4
 # ----------------------------------------------------------------------------------------------
 # exportable pieces
 # ----------------------------------------------------------------------------------------------
-class _ScatterAddRows(torch.autograd.Function):
-    """``data.index_add(0, index[:, 0], rows)``; exported as one ``ScatterND(reduction="add")``,
-    which adds whole rows (onnxruntime: ~1 ms for the default grid, where the ``ScatterElements``
-    that ``scatter_add`` exports to adds element by element, ~40 ms)."""
-
-    @staticmethod
-    def forward(ctx, data, index, rows):
-        return data.index_add(0, index[:, 0], rows)
-
-    @staticmethod
-    def symbolic(g, data, index, rows):
-        return g.op("ScatterND", data, index, rows, reduction_s="add")
-
-
 class DensePool(nn.Module):
     """Static-shape equivalent of :func:`~fisheye_follow.model.geometry.masked_voxel_pool`.
 
     The frustum points inside the grid are a fixed list (``frustum_index >= 0``), so they are
-    gathered with constant indices; each contributes ``depth_prob * feature`` to its BEV cell, all
-    added up by one scatter-add of rows. Features must already be multiplied by the mask (as
-    ``encode_frame`` does): the points of cells outside the mask add exact zeros.
+    gathered with constant indices, sorted by their BEV cell once, here; each contributes
+    ``depth_prob * feature``, and the sum over a cell's run of points is a difference of two rows of
+    the running sum (``CumSum``, in float64 so that subtracting large partial sums loses nothing).
+    Features must already be multiplied by the mask (as ``encode_frame`` does): the points of cells
+    outside the mask add exact zeros.
+
+    Not a scatter-add: onnxruntime's CPU ``ScatterND(reduction="add")`` updates rows from several
+    threads without atomics, so points of the same BEV cell were lost at random with more than one
+    intra-op thread (measured: 0.2 off a BEV of at most 1.7; microsoft/onnxruntime#18048).
     """
 
     def __init__(self, frustum_index: torch.Tensor, grid: BevGrid):
@@ -88,19 +81,23 @@ class DensePool(nn.Module):
         self.depth = frustum_index.shape[1]
         flat = frustum_index.reshape(-1).cpu()
         pts = torch.nonzero(flat >= 0)[:, 0]  # flat (feature cell, depth bin) index, hw * D + d
+        bev = flat[pts]
+        order = torch.argsort(bev, stable=True)
+        pts, bev = pts[order], bev[order]
         self.register_buffer("point", pts, persistent=False)
         self.register_buffer("point_cell", pts // self.depth, persistent=False)  # its feature cell hw
-        self.register_buffer("point_bev", flat[pts], persistent=False)  # its BEV cell ix * NY + iy
+        cells = torch.arange(self.cells)
+        # cell k sums the sorted points [lo[k], hi[k]): rows hi and lo of the running sum with a zero row first
+        self.register_buffer("run_lo", torch.searchsorted(bev, cells, right=False), persistent=False)
+        self.register_buffer("run_hi", torch.searchsorted(bev, cells, right=True), persistent=False)
 
     def forward(self, features: torch.Tensor, depth_prob: torch.Tensor) -> torch.Tensor:
         b, c, h, w = features.shape
         f = features.reshape(b, c, h * w).transpose(1, 2).index_select(1, self.point_cell)  # (B, M, C)
         p = depth_prob.reshape(b, self.depth, h * w).transpose(1, 2).reshape(b, -1).index_select(1, self.point)
-        contrib = (p.unsqueeze(-1) * f).reshape(-1, c)  # (B * M, C)
-        offset = torch.arange(b, device=features.device).unsqueeze(1) * self.cells
-        target = (offset + self.point_bev.unsqueeze(0)).reshape(-1, 1)  # (B * M, 1) rows of the flat BEV
-        out = torch.zeros(b * self.cells, c, dtype=features.dtype, device=features.device)
-        out = _ScatterAddRows.apply(out, target, contrib)
+        contrib = (p.unsqueeze(-1) * f).double()  # (B, M, C), sorted by BEV cell
+        run = torch.cat([contrib.new_zeros(b, 1, c), contrib.cumsum(1)], 1)  # (B, M + 1, C)
+        out = (run.index_select(1, self.run_hi) - run.index_select(1, self.run_lo)).to(features.dtype)
         return out.view(b, self.nx, self.ny, c).permute(0, 3, 1, 2)
 
 
@@ -437,7 +434,7 @@ def parity_table(report: dict) -> str:
 
 def ensure_onnx(checkpoint, onnx_dir=None, **kwargs) -> Path:
     """The export directory of ``checkpoint``: ``onnx_dir`` when it already holds this checkpoint's
-    export, else a fresh export into it (a new temporary directory when None)."""
+    export in this version's format, else a fresh export into it (a new temporary directory when None)."""
     ckpt = Path(checkpoint)
     if not ckpt.exists():
         raise FisheyeFollowError(f"{ckpt}: checkpoint not found")
@@ -451,7 +448,8 @@ def ensure_onnx(checkpoint, onnx_dir=None, **kwargs) -> Path:
         if info.get("checkpoint_sha256") not in (None, _sha256(ckpt)):
             raise FisheyeFollowError(f"{d} holds the export of another checkpoint ({info.get('checkpoint')}); "
                                      f"export {ckpt} into a new directory")
-        return d
+        if info.get("format") == FORMAT:
+            return d  # else an older format of the same checkpoint: export it again, in place
     export_onnx(ckpt, d, **kwargs)
     return d
 
@@ -475,7 +473,8 @@ class OrtBackend:
             raise FisheyeFollowError(f"{d}: no {META_FILE}; write one with fisheye-follow export --out {d}")
         info = json.loads(meta.read_text())
         if info.get("format") != FORMAT:
-            raise FisheyeFollowError(f"{meta}: not a fisheye-follow ONNX export")
+            raise FisheyeFollowError(f"{meta}: format {info.get('format')!r}, this version reads {FORMAT!r}: "
+                                     f"export again (fisheye-follow export --checkpoint C --out {d})")
         self.info = info
         self.cfg = config_from_dict({"model": info["model"]}, str(meta)).model
         self.n_history = int(info["n_history"])
