@@ -66,7 +66,8 @@ class DensePool(nn.Module):
     The frustum points inside the grid are a fixed list (``frustum_index >= 0``), so they are
     gathered with constant indices, sorted by their BEV cell once, here; each contributes
     ``depth_prob * feature``, and the sum over a cell's run of points is a difference of two rows of
-    the running sum (``CumSum``, in float64 so that subtracting large partial sums loses nothing).
+    the running sum (``CumSum``; float32: only kept cells add to it, so it stays small, and the
+    difference of two partial sums loses ~1e-7 of it; float64 cost 8x the time here).
     Features must already be multiplied by the mask (as ``encode_frame`` does): the points of cells
     outside the mask add exact zeros.
 
@@ -95,9 +96,9 @@ class DensePool(nn.Module):
         b, c, h, w = features.shape
         f = features.reshape(b, c, h * w).transpose(1, 2).index_select(1, self.point_cell)  # (B, M, C)
         p = depth_prob.reshape(b, self.depth, h * w).transpose(1, 2).reshape(b, -1).index_select(1, self.point)
-        contrib = (p.unsqueeze(-1) * f).double()  # (B, M, C), sorted by BEV cell
+        contrib = p.unsqueeze(-1) * f  # (B, M, C), sorted by BEV cell
         run = torch.cat([contrib.new_zeros(b, 1, c), contrib.cumsum(1)], 1)  # (B, M + 1, C)
-        out = (run.index_select(1, self.run_hi) - run.index_select(1, self.run_lo)).to(features.dtype)
+        out = run.index_select(1, self.run_hi) - run.index_select(1, self.run_lo)
         return out.view(b, self.nx, self.ny, c).permute(0, 3, 1, 2)
 
 
