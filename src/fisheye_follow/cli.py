@@ -74,7 +74,10 @@ def _cmd_generate(args) -> int:
     cfg = GenerateConfig(frames=args.frames, frames_per_episode=args.frames_per_episode, seed=args.seed,
                          image_size=tuple(args.size) if args.size else _default_size(),
                          first_episode=args.first_episode, gap_offset_std_m=args.gap_offset_std,
-                         quiet_gap_m=args.quiet_gap)
+                         quiet_gap_m=args.quiet_gap, test_fraction=args.test_fraction,
+                         policy_checkpoint=str(args.policy_checkpoint or ""), policy_onnx_dir=str(args.policy_onnx or ""))
+    if cfg.policy_checkpoint and not Path(cfg.policy_checkpoint).is_file():
+        raise FisheyeFollowError(f"--policy-checkpoint {cfg.policy_checkpoint}: no such file")
     summary = generate_dataset(args.out, cfg, workers=args.workers, shard=(i, n))
     print(f"generated {summary['episodes_generated']} episodes ({summary['frames_generated']} frames) in "
           f"{summary['wall_s']:.0f} s = {summary['frames_per_s']:.1f} frames/s; "
@@ -175,6 +178,28 @@ def _cmd_evaluate(args) -> int:
     print((Path(args.out) / "tables.md").read_text())
     print(f"results: {Path(args.out) / 'results.json'}")
     return 0 if all(r["collision"] is None for r in result["runs"]) else 1
+
+
+def _cmd_open_loop(args) -> int:
+    import json
+
+    from .model.config import config_from_dict
+    from .model.open_loop import format_open_loop_table, open_loop_metrics
+    from .model.train import load_checkpoint
+    from .model.train_data import ClipTrainingSet
+
+    _set_threads(args)
+    net, ckpt = load_checkpoint(args.checkpoint)
+    cfg = config_from_dict(ckpt["config"], str(args.checkpoint))
+    data = ClipTrainingSet(args.data, cfg, args.split, seed=cfg.train.seed, stride=cfg.train.clip_current * 4)
+    m = open_loop_metrics(net, data, cfg, max_items=args.clips)
+    print(format_open_loop_table(m))
+    if args.out:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(json.dumps({"checkpoint": str(args.checkpoint), "data": str(args.data),
+                                        "split": args.split, **m}, indent=2))
+        print(f"metrics: {args.out}")
+    return 0
 
 
 def _cmd_release(args) -> int:
@@ -280,6 +305,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--gap-offset-std", type=float, default=0.0,
                    help="gap DART: std (m) of the slow gap offset the perturbed expert holds; 0: off")
     p.add_argument("--quiet-gap", type=float, default=3.0, help="no perturbation below this gap (m)")
+    p.add_argument("--test-fraction", type=float, default=0.1333,
+                   help="share of episodes in the test split (0: all train, e.g. DAgger data added to a dataset)")
+    p.add_argument("--policy-checkpoint", type=Path, default=None,
+                   help="DAgger: this network drives (without the supervisor), the expert labels and takes over")
+    p.add_argument("--policy-onnx", type=Path, default=None,
+                   help="DAgger: run the network on onnxruntime from (or exporting to) this directory")
     p.set_defaults(func=_cmd_generate)
 
     p = sub.add_parser("dataset", help="check a dataset, or show its statistics and sample frames")
@@ -319,6 +350,16 @@ def build_parser() -> argparse.ArgumentParser:
                    help="skip the episodes already in --out/runs for the same agent, checkpoint and options")
     _add_backend_args(p)
     p.set_defaults(func=_cmd_evaluate)
+
+    p = sub.add_parser("open-loop", help="a checkpoint's open-loop errors on a dataset split, overall, per gap "
+                                         "range and per scenario tag")
+    p.add_argument("--checkpoint", type=Path, required=True)
+    p.add_argument("--data", type=Path, required=True, help="a dataset directory (fisheye-follow generate --out)")
+    p.add_argument("--split", choices=["train", "test"], default="test")
+    p.add_argument("--clips", type=int, default=None, help="at most this many clips (default: all)")
+    p.add_argument("--out", type=Path, default=None, help="also write the metrics to this JSON file")
+    p.add_argument("--threads", type=int, default=None, help="PyTorch's CPU threads")
+    p.set_defaults(func=_cmd_open_loop)
 
     p = sub.add_parser("release", help="a checkpoint's weights as fp16 without optimiser state (the shipped file)")
     p.add_argument("--checkpoint", type=Path, required=True)

@@ -11,7 +11,7 @@ import pytest
 import torch
 
 from fisheye_follow.errors import FisheyeFollowError
-from fisheye_follow.model.open_loop import open_loop_metrics
+from fisheye_follow.model.open_loop import GAP_BINS_M, gap_bin, open_loop_metrics
 from fisheye_follow.model.train import load_checkpoint, train
 from fisheye_follow.model.train_data import ClipTrainingSet, collate_clips
 
@@ -45,6 +45,35 @@ def test_tiny_overfit_reduces_the_loss(tiny_dataset, tiny_config, tmp_path):
     m = open_loop_metrics(net, data, cfg, max_items=2)
     assert {"ade_m", "fde_m", "pose_xy_m", "speed_mps"} <= set(m["all"])
     assert m["all"]["fde_m"] >= m["all"]["ade_m"] * 0.5
+    # every sample falls in exactly one gap range
+    gaps = [t for t in m if t.startswith("gap ")]
+    assert gaps and sum(m[t]["samples"] for t in gaps) == m["all"]["samples"]
+
+
+def test_gap_ranges_of_the_open_loop_rows():
+    # ego rear axle to its front bumper 3.6 m, lead rear bumper to its rear axle 0.85 m
+    assert gap_bin((4.45 + 3.0, 0.0)) == "gap 2-3.5 m"
+    assert gap_bin((4.45 + 1.0, 0.0)) == "gap 0-2 m"
+    assert gap_bin((0.0, 4.45 + 6.0)) == "gap 5-8 m"
+    assert gap_bin((4.45 + 30.0, 0.0)) == f"gap >{GAP_BINS_M[-1]:g} m"
+
+
+def test_open_loop_command_prints_the_rows_and_writes_json(tiny_dataset, tiny_config, tmp_path, capsys):
+    from fisheye_follow.cli import main
+
+    cfg = tiny_config(steps=1)
+    train(cfg, tiny_dataset, tmp_path / "run", progress=False)
+    out = tmp_path / "ol.json"
+    assert main(["open-loop", "--checkpoint", str(tmp_path / "run" / "checkpoint.pt"), "--data", str(tiny_dataset),
+                 "--split", "train", "--clips", "2", "--out", str(out)]) == 0
+    table = capsys.readouterr().out
+    saved = json.loads(out.read_text())
+    assert saved["split"] == "train" and saved["all"]["samples"] > 0
+    lines = table.splitlines()
+    assert lines[2].startswith("| all |")
+    gap_lines = [l for l in lines if l.startswith("| gap ")]
+    assert len(gap_lines) == len([t for t in saved if t.startswith("gap ")]) > 0
+    assert lines.index(gap_lines[0]) == 3  # the gap ranges follow the overall row, before the tags
 
 
 def test_resume_gives_the_same_result_as_an_uninterrupted_run(tiny_dataset, tiny_config, tmp_path):

@@ -17,6 +17,10 @@ where ``offset`` is a slow OU process, so the perturbed car settles ``offset`` m
 and long gaps a learned follower reaches in closed loop, each frame labelled with the clean plan
 that recovers the policy's gap. It draws from its own random stream: a dataset without it is
 unchanged.
+
+DAgger (``policy_checkpoint`` set): the trained network drives instead of the perturbed expert, the
+expert labels every frame and takes over near trouble (:mod:`.dagger`); no noise is added. The
+episodes are tagged ``dagger`` and rendered at every control step (the network's rate in closed loop).
 """
 
 from __future__ import annotations
@@ -40,6 +44,7 @@ from ..sim.renderer import LEAD_INSTANCE_ID
 from ..sim.scenario import build_world, random_scenario
 from ..sim.simulation import SimConfig, Simulation
 from ..sim.vehicle_dynamics import Command
+from .dagger import PolicyDriver, TakeoverConfig
 from .episode_store import clean_partial, episode_exists, list_episodes, split_for, write_episode, write_manifest
 from .schema import EpisodeRecord
 
@@ -61,6 +66,9 @@ class GenerateConfig:
     gap_offset_std_m: float = 0.0  # gap DART: OU std of the gap offset the perturbed car holds (0: off)
     gap_offset_tau_s: float = 3.0  # its correlation time
     quiet_gap_m: float = 3.0  # no perturbation below this gap
+    policy_checkpoint: str = ""  # DAgger: this network drives (no supervisor), the expert labels (empty: off)
+    policy_onnx_dir: str = ""  # run it on onnxruntime from this export (empty: PyTorch)
+    takeover: TakeoverConfig = TakeoverConfig()  # DAgger: when the expert takes the wheel
 
     @property
     def episodes(self) -> int:
@@ -124,10 +132,29 @@ class EpisodeFailed(RuntimeError):
     """An episode that could not be generated (see the message for each attempt)."""
 
 
+_POLICY_AGENTS: dict = {}  # (checkpoint, onnx dir) -> agent, loaded once per worker process
+
+
+def policy_driver(cfg: GenerateConfig) -> PolicyDriver | None:
+    """The DAgger driver of ``cfg`` (None without ``policy_checkpoint``); its network is loaded once."""
+    if not cfg.policy_checkpoint:
+        return None
+    key = (cfg.policy_checkpoint, cfg.policy_onnx_dir)
+    if key not in _POLICY_AGENTS:
+        from ..agents.e2e import load_e2e_agent
+
+        backend = "onnxruntime" if cfg.policy_onnx_dir else "torch"
+        _POLICY_AGENTS[key] = load_e2e_agent(cfg.policy_checkpoint, name="dagger", supervisor=False,
+                                             backend=backend, onnx_dir=cfg.policy_onnx_dir or None)
+    return PolicyDriver(_POLICY_AGENTS[key], cfg.takeover)
+
+
 def _drive_and_record(cfg: GenerateConfig, episode_id: int, seed: int) -> EpisodeRecord:
     spec = random_scenario(seed)
     world = build_world(spec, seed)
-    sim = Simulation(world, config=SimConfig(image_size=tuple(cfg.image_size), render_every=cfg.record_every))
+    driver = policy_driver(cfg)
+    render_every = 1 if driver is not None else cfg.record_every
+    sim = Simulation(world, config=SimConfig(image_size=tuple(cfg.image_size), render_every=render_every))
     expert = ExpertAgent()
     noise = _Perturbation(cfg, np.random.default_rng(seed + 99))
     gap_rng = np.random.default_rng(seed + 7)
@@ -144,6 +171,12 @@ def _drive_and_record(cfg: GenerateConfig, episode_id: int, seed: int) -> Episod
     while len(rows["t_s"]) < cfg.frames_per_episode and not sim.done:
         cmd = expert.step(obs)
         quiet = expert.last_safety_brake or info.gap_m < cfg.quiet_gap_m or sim.steps < warmup
+        if driver is not None:
+            executed = driver.command(obs, info, cmd)
+            if sim.steps >= warmup and sim.steps % cfg.record_every == 0:
+                _record(rows, sim, info, expert, obs, cmd, executed)
+            obs, info, _ = sim.step(executed)
+            continue
         delta = np.zeros(2) if quiet else noise.sample()
         if cfg.gap_offset_std_m > 0:
             gap_offset = a_gap * gap_offset + math.sqrt(1 - a_gap * a_gap) * cfg.gap_offset_std_m * gap_rng.standard_normal()
@@ -157,16 +190,23 @@ def _drive_and_record(cfg: GenerateConfig, episode_id: int, seed: int) -> Episod
         if sim.steps >= warmup and sim.steps % cfg.record_every == 0:
             _record(rows, sim, info, expert, obs, cmd, executed)
         obs, info, _ = sim.step(executed)
-    if sim.collision is not None:
+    if sim.collision is not None and driver is not None:
+        _drop_last(rows, int(round(1.0 / (cfg.record_every * DT_S))))  # the crash itself teaches nothing
+    elif sim.collision is not None:
         raise EpisodeFailed(f"{spec.name}: the expert collided with {sim.collision} at t={sim.t:.2f} s")
     if len(rows["t_s"]) < 2:
         raise EpisodeFailed(f"{spec.name}: the scenario ended before two frames were recorded")
     arrays = {k: np.asarray(v) for k, v in rows.items()}
     return EpisodeRecord(
         episode_id=int(episode_id), scenario=spec.name, seed=seed, split=split_for(episode_id, cfg.test_fraction),
-        tags=list(getattr(spec, "tags", [])), conditions=_jsonable(getattr(world, "conditions", {})),
+        tags=list(getattr(spec, "tags", [])) + (["dagger"] if driver is not None else []), conditions=_jsonable(getattr(world, "conditions", {})),
         spec=spec.to_dict(), camera=camera_dict(sim.rig), dt_s=cfg.record_every * DT_S,
         generator_version=__version__, **arrays)
+
+
+def _drop_last(rows: dict, n: int) -> None:
+    for v in rows.values():
+        del v[max(0, len(v) - n):]
 
 
 def _jsonable(obj):

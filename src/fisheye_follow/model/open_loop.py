@@ -2,8 +2,10 @@
 
 Metrics (means over samples): waypoint ADE / FDE (m), lead position and yaw error in the current
 frame (m, deg), lead speed error (m/s), lead-mask IoU of the binarised prediction at the feature
-resolution, and the depth error on lead cells (|expected depth - label|, m); overall and per
-scenario tag.
+resolution, and the depth error on lead cells (|expected depth - label|, m); overall, per
+scenario tag, and per range of the gap to the lead (:data:`GAP_BINS_M`, keys ``gap 2-3.5 m``, ...,
+from the labelled lead pose): a learned follower drifts to short gaps the expert rarely drives at,
+and the overall mean hides how the network reads the lead there.
 """
 
 from __future__ import annotations
@@ -14,10 +16,27 @@ import numpy as np
 import torch
 
 from ..data.episode_store import read_episode_meta
+from ..protocol import EGO_CAR, LEAD_CAR
 from .config import Config
 from .network import yaw_error
 from .train import forward_batch, to_device
 from .train_data import ClipTrainingSet, collate_clips
+
+
+#: Gap ranges (m, bumper to bumper) of the per-gap rows; the last is open-ended.
+GAP_BINS_M = (0.0, 2.0, 3.5, 5.0, 8.0, 12.0)
+#: Rear axle of the ego to the lead's rear axle, minus this, is the gap on a straight road.
+_AXLE_TO_BUMPERS_M = (EGO_CAR.length_m - EGO_CAR.rear_overhang_m) + LEAD_CAR.rear_overhang_m
+
+
+def gap_bin(lead_xy_ego_m) -> str:
+    """The per-gap row of a lead at ``(x, y)`` (m) in the ego frame (straight-road gap)."""
+    gap = float(np.hypot(*lead_xy_ego_m)) - _AXLE_TO_BUMPERS_M
+    edges = GAP_BINS_M
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        if gap < hi:
+            return f"gap {lo:g}-{hi:g} m"
+    return f"gap >{edges[-1]:g} m"
 
 
 @torch.no_grad()
@@ -53,10 +72,11 @@ def open_loop_metrics(net, data: ClipTrainingSet, cfg: Config, device="cpu", max
         label_d = centres[batch["depth_bin"].clamp_min(0)]
         depth_err = [float((expected[i] - label_d[i])[has[i]].abs().mean()) for i in range(len(has)) if has[i].any()]
         sample_clip = np.concatenate([[k] * it["current_idx"].numel() for k, it in enumerate(items)])
+        gap_rows = [gap_bin(xy) for xy in lbl_p[:, :2].cpu().numpy()]
         image_clip = np.concatenate([[k] * it["images"].shape[0] for k, it in enumerate(items)])
         for key, val in rows.items():
             for j, v in enumerate(val.cpu().numpy()):
-                for tag in ["all"] + tags_of[int(items[sample_clip[j]]["episode"])]:
+                for tag in ["all", gap_rows[j]] + tags_of[int(items[sample_clip[j]]["episode"])]:
                     per_tag[tag][key].append(float(v))
         for j in range(len(union)):
             if union[j] > 0:
@@ -66,3 +86,19 @@ def open_loop_metrics(net, data: ClipTrainingSet, cfg: Config, device="cpu", max
             per_tag["all"]["lead_depth_m"].append(v)
     return {tag: {k: float(np.mean(v)) for k, v in vals.items()} | {"samples": len(vals.get("pose_xy_m", []))}
             for tag, vals in per_tag.items()}
+
+
+TABLE_KEYS = ("ade_m", "fde_m", "pose_xy_m", "pose_yaw_deg", "speed_mps", "mask_iou")
+
+
+def format_open_loop_table(metrics: dict) -> str:
+    """Markdown: one row per group of :func:`open_loop_metrics` (all, the gap ranges, the tags)."""
+    gap_rows = [gap_bin((lo + _AXLE_TO_BUMPERS_M + 1e-6, 0.0)) for lo in GAP_BINS_M]
+    tags = sorted(t for t in metrics if t != "all" and t not in gap_rows)
+    groups = [t for t in ["all"] + gap_rows + tags if t in metrics]
+    lines = ["| samples of | " + " | ".join(TABLE_KEYS) + " | samples |", "|---" * (len(TABLE_KEYS) + 2) + "|"]
+    for tag in groups:
+        row = metrics[tag]
+        cells = [f"{row[k]:.2f}" if k in row else "-" for k in TABLE_KEYS]
+        lines.append(f"| {tag} | " + " | ".join(cells) + f" | {row.get('samples', 0)} |")
+    return "\n".join(lines)
