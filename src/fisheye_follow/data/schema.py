@@ -109,7 +109,7 @@ VECTOR_FIELDS: tuple[FieldSpec, ...] = (
     FieldSpec("command_expert", (2,), "float32", "float32", "m/s^2, rad", "ego",
               "expert command (accel_mps2, steer_rad) at this frame"),
     FieldSpec("command_executed", (2,), "float32", "float32", "m/s^2, rad", "ego",
-              "command applied to the ego (accel_mps2, steer_rad); differs from command_expert when the generator perturbs the driving"),
+              "command applied to the ego (accel_mps2, steer_rad); differs from command_expert when the generator perturbs the driving or, in a DAgger episode (tag dagger), while the network drives"),
     FieldSpec("gap_m", (), "float32", "float32", "m", "-", "gap from the ego's front bumper to the lead's rear bumper along the lead's driven path"),
     FieldSpec("e_long_m", (), "float32", "float32", "m", "-", "gap error: gap_m - desired gap at the ego's speed (protocol gap policy)"),
     FieldSpec("e_lat_m", (), "float32", "float32", "m", "-", "signed lateral offset of the ego rear axle from the lead's driven path, + = left of it"),
