@@ -20,6 +20,21 @@ def tiny_config(**train):
     return config_from_dict({"model": dict(TINY_MODEL), "train": {**TINY_TRAIN, **train}})
 
 
+def tiny_checkpoint(path, **model):
+    """A randomly initialised tiny network (seed 0) saved as a checkpoint at ``path``, with ``model``
+    overriding :data:`TINY_MODEL`; returns the path."""
+    import torch
+
+    from fisheye_follow.camera import default_rig
+    from fisheye_follow.model.config import Config
+    from fisheye_follow.model.network import FollowNet
+    from fisheye_follow.model.train import save_checkpoint
+
+    torch.manual_seed(0)
+    net = FollowNet(config_from_dict({"model": {**TINY_MODEL, **model}}).model, default_rig())
+    return save_checkpoint(path, net, None, None, 0, Config(model=net.cfg))
+
+
 @pytest.fixture(name="tiny_config")
 def tiny_config_fixture():
     """The factory: ``tiny_config(**train_overrides) -> Config``."""

@@ -4,6 +4,7 @@ Frames: ISO 8855 vehicle frame (x forward, y left, z up), origin at the centre o
 the ground. Poses are ``(x_m, y_m, yaw_rad)``.
 """
 
+import math
 from dataclasses import dataclass
 
 #: Control and camera period in seconds (20 Hz).
@@ -35,6 +36,12 @@ class CarSize:
 EGO_CAR = CarSize(length_m=4.5, width_m=1.85, wheelbase_m=2.65, rear_overhang_m=0.90, height_m=1.68)
 #: Lead car, like the paper's Hechuang Z03.
 LEAD_CAR = CarSize(length_m=4.6, width_m=1.9, wheelbase_m=2.75, rear_overhang_m=0.85, height_m=1.56)
+
+
+def straight_gap_m(lead_x_m: float, lead_y_m: float) -> float:
+    """Bumper-to-bumper gap (m) to a lead whose rear axle is at ``(x, y)`` in the ego frame, measured
+    on the straight line between the rear axles (the gap along the path when the road is straight)."""
+    return math.hypot(lead_x_m, lead_y_m) - LEAD_CAR.rear_overhang_m - EGO_CAR.front_bumper_x_m
 
 
 @dataclass(frozen=True)

@@ -5,18 +5,13 @@ from dataclasses import dataclass
 from types import SimpleNamespace
 
 import numpy as np
-import torch
 
-from fisheye_follow.camera import default_rig
 from fisheye_follow.data.dagger import PolicyDriver, TakeoverConfig, time_to_collision_s
 from fisheye_follow.data.generate import GenerateConfig, generate_episode
-from fisheye_follow.model.config import Config, config_from_dict
-from fisheye_follow.model.network import FollowNet
-from fisheye_follow.model.train import save_checkpoint
 from fisheye_follow.protocol import FOLLOWING_POLICY
 from fisheye_follow.sim.vehicle_dynamics import Command
 
-from conftest import TINY_MODEL
+from conftest import tiny_checkpoint
 
 NET_CMD, EXPERT_CMD = Command(1.0, 0.1), Command(-3.0, 0.0)
 
@@ -71,15 +66,8 @@ def test_the_expert_takes_over_near_trouble_and_hands_back_once_settled():
     assert agent.seen == [None] * 8
 
 
-def _tiny_checkpoint(path):
-    torch.manual_seed(0)
-    cfg = config_from_dict({"model": dict(TINY_MODEL)})
-    net = FollowNet(cfg.model, default_rig())
-    return save_checkpoint(path, net, None, None, 0, Config(model=net.cfg))
-
-
 def test_a_dagger_episode_is_driven_by_the_network_and_labelled_by_the_expert(tmp_path):
-    ckpt = _tiny_checkpoint(tmp_path / "net.pt")
+    ckpt = tiny_checkpoint(tmp_path / "net.pt")
     cfg = GenerateConfig(frames=16, frames_per_episode=16, image_size=(128, 96), seed=5, policy_checkpoint=str(ckpt))
     rec = generate_episode(cfg, 3)
     assert "dagger" in rec.tags and len(rec.t_s) == 16

@@ -1,23 +1,15 @@
 """make_agent labels a network with an ablation only when it was trained as that ablation."""
 
 import pytest
-import torch
 
-from fisheye_follow.camera import default_rig
 from fisheye_follow.errors import FisheyeFollowError
 from fisheye_follow.eval.benchmark import make_agent
-from fisheye_follow.model.config import Config, config_from_dict
-from fisheye_follow.model.network import FollowNet
-from fisheye_follow.model.train import save_checkpoint
 
-from conftest import TINY_MODEL
+from conftest import tiny_checkpoint
 
 
 def _checkpoint(tmp_path, **model):
-    torch.manual_seed(0)
-    cfg = config_from_dict({"model": {**TINY_MODEL, **model}})
-    net = FollowNet(cfg.model, default_rig())
-    return save_checkpoint(tmp_path / "c.pt", net, None, None, 0, Config(model=net.cfg))
+    return tiny_checkpoint(tmp_path / "c.pt", **model)
 
 
 @pytest.mark.parametrize("name, model", [("no-mask", {"use_mask": False}), ("fixed-interval", {"sampler": "fixed"}),

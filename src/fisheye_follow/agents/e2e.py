@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..control.waypoint_follower import WaypointFollower
-from ..protocol import ACTUATOR_LIMITS, EGO_CAR, LEAD_CAR
+from ..protocol import ACTUATOR_LIMITS, EGO_CAR, straight_gap_m
 from ..runtime.engine import EngineOutput, StreamingEngine
 from ..sim.vehicle_dynamics import Command
 from .base import Observation
@@ -181,7 +181,7 @@ class E2EAgent:
     def _guard(self, cmd: Command, out: EngineOutput, v: float, t_s: float = 0.0) -> Command:
         """Brake if the gap or the time-to-collision is below the limits."""
         x, y, _ = out.lead_pose
-        gap = float(np.hypot(x, y)) - LEAD_CAR.rear_overhang_m - EGO_CAR.front_bumper_x_m
+        gap = straight_gap_m(float(x), float(y))
         closing = v - max(out.lead_speed_mps, 0.0)
         # the network's lead speed lags a slowing lead by about a second; the rate of its own gap
         # estimate (a line over the window) does not

@@ -80,7 +80,7 @@ class PolicyDriver:
         if trouble:
             if self.expert_since_s is None:
                 self.takeovers += 1
-            self.expert_since_s = t_s if self.expert_since_s is None else self.expert_since_s
+                self.expert_since_s = t_s
             return
         if self.expert_since_s is None:
             return

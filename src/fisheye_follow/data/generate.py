@@ -170,23 +170,21 @@ def _drive_and_record(cfg: GenerateConfig, episode_id: int, seed: int) -> Episod
     info = sim.last_info
     while len(rows["t_s"]) < cfg.frames_per_episode and not sim.done:
         cmd = expert.step(obs)
-        quiet = expert.last_safety_brake or info.gap_m < cfg.quiet_gap_m or sim.steps < warmup
         if driver is not None:
             executed = driver.command(obs, info, cmd)
-            if sim.steps >= warmup and sim.steps % cfg.record_every == 0:
-                _record(rows, sim, info, expert, obs, cmd, executed)
-            obs, info, _ = sim.step(executed)
-            continue
-        delta = np.zeros(2) if quiet else noise.sample()
-        if cfg.gap_offset_std_m > 0:
-            gap_offset = a_gap * gap_offset + math.sqrt(1 - a_gap * a_gap) * cfg.gap_offset_std_m * gap_rng.standard_normal()
-            if not quiet:
-                delta = delta + np.array([-k_gap * gap_offset, 0.0])
-        executed = Command(
-            accel_mps2=float(np.clip(cmd.accel_mps2 + delta[0], ACTUATOR_LIMITS.accel_min_mps2,
-                                     ACTUATOR_LIMITS.accel_max_mps2)),
-            steer_rad=float(np.clip(cmd.steer_rad + delta[1], -ACTUATOR_LIMITS.steer_max_rad,
-                                    ACTUATOR_LIMITS.steer_max_rad)))
+        else:
+            quiet = expert.last_safety_brake or info.gap_m < cfg.quiet_gap_m or sim.steps < warmup
+            delta = np.zeros(2) if quiet else noise.sample()
+            if cfg.gap_offset_std_m > 0:
+                gap_offset = (a_gap * gap_offset
+                              + math.sqrt(1 - a_gap * a_gap) * cfg.gap_offset_std_m * gap_rng.standard_normal())
+                if not quiet:
+                    delta = delta + np.array([-k_gap * gap_offset, 0.0])
+            executed = Command(
+                accel_mps2=float(np.clip(cmd.accel_mps2 + delta[0], ACTUATOR_LIMITS.accel_min_mps2,
+                                         ACTUATOR_LIMITS.accel_max_mps2)),
+                steer_rad=float(np.clip(cmd.steer_rad + delta[1], -ACTUATOR_LIMITS.steer_max_rad,
+                                        ACTUATOR_LIMITS.steer_max_rad)))
         if sim.steps >= warmup and sim.steps % cfg.record_every == 0:
             _record(rows, sim, info, expert, obs, cmd, executed)
         obs, info, _ = sim.step(executed)

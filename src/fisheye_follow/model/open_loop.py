@@ -10,13 +10,15 @@ and the overall mean hides how the network reads the lead there.
 
 from __future__ import annotations
 
+import bisect
+
 from collections import defaultdict
 
 import numpy as np
 import torch
 
 from ..data.episode_store import read_episode_meta
-from ..protocol import EGO_CAR, LEAD_CAR
+from ..protocol import straight_gap_m
 from .config import Config
 from .network import yaw_error
 from .train import forward_batch, to_device
@@ -25,18 +27,14 @@ from .train_data import ClipTrainingSet, collate_clips
 
 #: Gap ranges (m, bumper to bumper) of the per-gap rows; the last is open-ended.
 GAP_BINS_M = (0.0, 2.0, 3.5, 5.0, 8.0, 12.0)
-#: Rear axle of the ego to the lead's rear axle, minus this, is the gap on a straight road.
-_AXLE_TO_BUMPERS_M = (EGO_CAR.length_m - EGO_CAR.rear_overhang_m) + LEAD_CAR.rear_overhang_m
+#: Their row names, in order.
+GAP_ROWS = tuple(f"gap {lo:g}-{hi:g} m" for lo, hi in zip(GAP_BINS_M[:-1], GAP_BINS_M[1:])) + (
+    f"gap >{GAP_BINS_M[-1]:g} m",)
 
 
 def gap_bin(lead_xy_ego_m) -> str:
-    """The per-gap row of a lead at ``(x, y)`` (m) in the ego frame (straight-road gap)."""
-    gap = float(np.hypot(*lead_xy_ego_m)) - _AXLE_TO_BUMPERS_M
-    edges = GAP_BINS_M
-    for lo, hi in zip(edges[:-1], edges[1:]):
-        if gap < hi:
-            return f"gap {lo:g}-{hi:g} m"
-    return f"gap >{edges[-1]:g} m"
+    """The per-gap row of a lead at ``(x, y)`` (m) in the ego frame (straight-line gap)."""
+    return GAP_ROWS[bisect.bisect_right(GAP_BINS_M[1:], straight_gap_m(*map(float, lead_xy_ego_m)))]
 
 
 @torch.no_grad()
@@ -93,9 +91,8 @@ TABLE_KEYS = ("ade_m", "fde_m", "pose_xy_m", "pose_yaw_deg", "speed_mps", "mask_
 
 def format_open_loop_table(metrics: dict) -> str:
     """Markdown: one row per group of :func:`open_loop_metrics` (all, the gap ranges, the tags)."""
-    gap_rows = [gap_bin((lo + _AXLE_TO_BUMPERS_M + 1e-6, 0.0)) for lo in GAP_BINS_M]
-    tags = sorted(t for t in metrics if t != "all" and t not in gap_rows)
-    groups = [t for t in ["all"] + gap_rows + tags if t in metrics]
+    tags = sorted(t for t in metrics if t != "all" and t not in GAP_ROWS)
+    groups = [t for t in ("all", *GAP_ROWS, *tags) if t in metrics]
     lines = ["| samples of | " + " | ".join(TABLE_KEYS) + " | samples |", "|---" * (len(TABLE_KEYS) + 2) + "|"]
     for tag in groups:
         row = metrics[tag]
