@@ -5,7 +5,8 @@
 #
 # Warm start from round 1; the stage-1 backbone stays frozen, but the depth and mask heads train too
 # (1x1 and 3x3 convolutions on the frozen features, so cheap): on the round-1 roll-outs, with the
-# lead closer than the expert ever drove, the frozen mask head's loss rose from 0.02 to 0.17.
+# lead closer than the expert ever drove, the frozen mask head's loss averaged 0.055 with spikes to
+# 0.36 (the control on ds_v1: 0.026, at most 0.057).
 model:
   image_size: [256, 160]
   feature_stride: 4
