@@ -78,6 +78,14 @@ def _cmd_generate(args) -> int:
                          policy_checkpoint=str(args.policy_checkpoint or ""), policy_onnx_dir=str(args.policy_onnx or ""))
     if cfg.policy_checkpoint and not Path(cfg.policy_checkpoint).is_file():
         raise FisheyeFollowError(f"--policy-checkpoint {cfg.policy_checkpoint}: no such file")
+    for src in args.include:
+        from .data.episode_store import link_episodes
+
+        try:
+            linked, present = link_episodes(src, args.out)
+        except (FileNotFoundError, FileExistsError) as e:
+            raise FisheyeFollowError(f"--include: {e}") from None
+        print(f"included {src}: {linked} episodes linked, {present} already there")
     summary = generate_dataset(args.out, cfg, workers=args.workers, shard=(i, n))
     print(f"generated {summary['episodes_generated']} episodes ({summary['frames_generated']} frames) in "
           f"{summary['wall_s']:.0f} s = {summary['frames_per_s']:.1f} frames/s; "
@@ -311,6 +319,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="DAgger: this network drives (without the supervisor), the expert labels and takes over")
     p.add_argument("--policy-onnx", type=Path, default=None,
                    help="DAgger: run the network on onnxruntime from (or exporting to) this directory")
+    p.add_argument("--include", type=Path, nargs="+", default=[], metavar="DIR",
+                   help="first link every episode of these datasets into --out (symlinks, no copy)")
     p.set_defaults(func=_cmd_generate)
 
     p = sub.add_parser("dataset", help="check a dataset, or show its statistics and sample frames")

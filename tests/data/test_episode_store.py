@@ -13,7 +13,7 @@ import pytest
 from fisheye_follow.data import (IMAGE_FIELDS, SCHEMA_VERSION, VECTOR_FIELDS, BrokenEpisodeError, EpisodeReader,
                                  clean_partial, episode_exists, episode_path, list_episodes, read_episode_meta,
                                  read_manifest, split_for, write_episode, write_manifest)
-from fisheye_follow.data.episode_store import decode_depth_m, encode_depth_cm
+from fisheye_follow.data.episode_store import decode_depth_m, encode_depth_cm, episode_id_of, link_episodes
 from fisheye_follow.data.schema import synthetic_record
 
 REPO = Path(__file__).resolve().parents[2]
@@ -173,6 +173,24 @@ def test_manifest_counts_splits(tmp_path):
     assert m["counts"] == {"episodes": {"train": 2, "test": 1}, "frames": {"train": 9, "test": 3}}
     assert [e["episode_id"] for e in m["episodes"]] == [0, 1, 2] and m["unreadable"] == []
     assert m["scenarios"]["synthetic"]["episodes"] == {"train": 2, "test": 1}
+
+
+def test_link_episodes_includes_another_dataset_without_copying(tmp_path):
+    old, new = tmp_path / "old", tmp_path / "new"
+    for eid in (0, 1):
+        write_episode(old, synthetic_record(episode_id=eid, n=3))
+    write_episode(new, synthetic_record(episode_id=1000, n=2))
+    assert link_episodes(old, new) == (2, 0)
+    assert [episode_id_of(p) for p in list_episodes(new)] == [0, 1, 1000]
+    assert all(episode_path(new, i).is_symlink() for i in (0, 1))
+    assert read_episode_meta(episode_path(new, 1))["n_frames"] == 3
+    assert link_episodes(old, new) == (0, 2)  # idempotent: a rerun of the same command
+    other = tmp_path / "other"
+    write_episode(other, synthetic_record(episode_id=1, n=4))
+    with pytest.raises(FileExistsError, match="overlap"):
+        link_episodes(other, new)
+    with pytest.raises(FileNotFoundError):
+        link_episodes(tmp_path / "missing", new)
 
 
 def test_doc_describes_every_field():

@@ -83,6 +83,23 @@ def test_added_episodes_start_at_first_episode():
     assert sorted(sum((shard_ids(cfg, (i, 2)) for i in range(2)), [])) == [200, 201, 202]
 
 
+def test_generate_include_links_a_base_dataset_then_adds_episodes(tmp_path, capsys):
+    from fisheye_follow.cli import main
+
+    base, new = tmp_path / "base", tmp_path / "new"
+    generate_dataset(base, GenerateConfig(frames=12, **SMALL), workers=1, progress=False)
+    args = ["generate", "--out", str(new), "--include", str(base), "--frames", "12", "--frames-per-episode", "12",
+            "--size", "128", "96", "--seed", "5", "--first-episode", "100", "--workers", "1"]
+    assert main(args) == 0
+    assert "1 episodes linked" in capsys.readouterr().out
+    assert [p.name for p in list_episodes(new)] == ["episode_000000.h5", "episode_000100.h5"]
+    assert list_episodes(new)[0].resolve() == list_episodes(base)[0].resolve()
+    assert check_dataset(new).ok
+    assert main(args[:-4] + ["--first-episode", "0", "--workers", "1"]) == 0  # rerun: nothing new
+    assert main(["generate", "--out", str(new), "--include", str(tmp_path / "nothing"), "--frames", "0"]) == 2
+    assert "--include" in capsys.readouterr().err
+
+
 def test_gap_dart_moves_the_gap_and_leaves_the_clean_labels():
     base = dict(frames=150, frames_per_episode=150, image_size=(128, 96), seed=5, quiet_gap_m=2.0)
     plain = generate_episode(GenerateConfig(**base), 201)

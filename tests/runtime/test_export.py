@@ -221,6 +221,30 @@ def test_an_export_of_an_older_format_is_redone_in_place(net, tmp_path):
     OrtBackend(out, threads=1)
 
 
+def test_ensure_onnx_waits_for_another_exporter_and_then_finds_its_export(net, exported, tmp_path, monkeypatch):
+    """Processes splitting an evaluation call ensure_onnx on one directory at once: the second waits
+    on the first's lock and then reuses its export instead of writing the same files beside it."""
+    import fcntl
+    import threading
+
+    import fisheye_follow.runtime.export as ex
+
+    from fisheye_follow.model.config import Config
+
+    out, _ = exported  # a current export (of the net itself: no checkpoint hash to compare)
+    ckpt = save_checkpoint(tmp_path / "c.pt", net, None, None, 0, Config(model=net.cfg))
+    calls = []
+    monkeypatch.setattr(ex, "export_onnx", lambda *a, **k: calls.append(a))
+    done = threading.Event()
+    with open(out / ex.LOCK_FILE, "a") as held:  # another exporter holds the lock
+        fcntl.flock(held, fcntl.LOCK_EX)
+        t = threading.Thread(target=lambda: (ex.ensure_onnx(ckpt, out), done.set()))
+        t.start()
+        assert not done.wait(0.5)  # blocked while the lock is held
+    t.join(10)
+    assert done.is_set() and calls == []  # the export there was current: nothing exported again
+
+
 def test_onnxruntime_backend_takes_pytorchs_thread_count_by_default(exported):
     """`--threads 1` sets PyTorch's count; an onnxruntime session left at its default would take every
     core in each of several processes sharing them."""

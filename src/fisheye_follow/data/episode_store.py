@@ -73,6 +73,30 @@ def list_episodes(root) -> list[Path]:
     return [p for _, p in sorted(found)]
 
 
+def link_episodes(src_root, dst_root) -> tuple[int, int]:
+    """Symlink every complete episode of the dataset ``src_root`` into ``dst_root`` (absolute
+    links, same file names), so a new dataset can hold an old one plus new episodes without a
+    copy. Returns (linked now, already there). An episode id that ``dst_root`` already holds as
+    another file is an error: the two datasets' ids overlap (``generate --first-episode``)."""
+    src_eps = list_episodes(src_root)
+    if not src_eps:
+        raise FileNotFoundError(f"{src_root}: no episodes to include (not a dataset directory?)")
+    d = episodes_dir(dst_root)
+    d.mkdir(parents=True, exist_ok=True)
+    linked = present = 0
+    for p in src_eps:
+        target = p.resolve()
+        dst = d / p.name
+        if dst.exists() or dst.is_symlink():
+            if dst.resolve() == target:
+                present += 1
+                continue
+            raise FileExistsError(f"{dst} exists and is not {target}: episode ids of {src_root} and {dst_root} overlap")
+        dst.symlink_to(target)
+        linked += 1
+    return linked, present
+
+
 def episode_exists(root, episode_id: int) -> bool:
     """True when the episode's final file exists (it is then complete: writes are atomic)."""
     return episode_path(root, episode_id).is_file()

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import atexit
 import copy
+import fcntl
 import hashlib
 import json
 import math
@@ -50,6 +51,7 @@ from ..model.network import FollowNet
 
 FORMAT = "fisheye-follow-onnx-2"  # 2: the pooling is a segment sum (1: a racy ScatterND)
 META_FILE = "export.json"
+LOCK_FILE = ".export.lock"  # ensure_onnx holds it (flock) while it checks and exports
 ENCODER_FILE = "frame_encoder.onnx"
 PLANNER_FILE = "fusion_planner.onnx"
 DEFAULT_OPSET = 17  # grid_sample needs 16; 17 is the lowest with LayerNormalization, kept for headroom
@@ -443,15 +445,20 @@ def ensure_onnx(checkpoint, onnx_dir=None, **kwargs) -> Path:
         onnx_dir = Path(tempfile.mkdtemp(prefix="fisheye_follow_onnx_"))
         atexit.register(shutil.rmtree, onnx_dir, True)  # the sessions keep the graphs in memory
     d = Path(onnx_dir)
-    meta = d / META_FILE
-    if meta.exists():
-        info = json.loads(meta.read_text())
-        if info.get("checkpoint_sha256") not in (None, _sha256(ckpt)):
-            raise FisheyeFollowError(f"{d} holds the export of another checkpoint ({info.get('checkpoint')}); "
-                                     f"export {ckpt} into a new directory")
-        if info.get("format") == FORMAT:
-            return d  # else an older format of the same checkpoint: export it again, in place
-    export_onnx(ckpt, d, **kwargs)
+    d.mkdir(parents=True, exist_ok=True)
+    # one exporter at a time: processes splitting an evaluation over the same directory wait for the
+    # first one's export and then find it done
+    with open(d / LOCK_FILE, "a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        meta = d / META_FILE
+        if meta.exists():
+            info = json.loads(meta.read_text())
+            if info.get("checkpoint_sha256") not in (None, _sha256(ckpt)):
+                raise FisheyeFollowError(f"{d} holds the export of another checkpoint ({info.get('checkpoint')}); "
+                                         f"export {ckpt} into a new directory")
+            if info.get("format") == FORMAT:
+                return d  # else an older format of the same checkpoint: export it again, in place
+        export_onnx(ckpt, d, **kwargs)
     return d
 
 
