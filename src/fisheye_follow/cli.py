@@ -75,7 +75,8 @@ def _cmd_generate(args) -> int:
                          image_size=tuple(args.size) if args.size else _default_size(),
                          first_episode=args.first_episode, gap_offset_std_m=args.gap_offset_std,
                          quiet_gap_m=args.quiet_gap, test_fraction=args.test_fraction,
-                         policy_checkpoint=str(args.policy_checkpoint or ""), policy_onnx_dir=str(args.policy_onnx or ""))
+                         policy_checkpoint=str(args.policy_checkpoint or ""), policy_onnx_dir=str(args.policy_onnx or ""),
+                         stop_window_s=args.stop_window)
     if cfg.policy_checkpoint and not Path(cfg.policy_checkpoint).is_file():
         raise FisheyeFollowError(f"--policy-checkpoint {cfg.policy_checkpoint}: no such file")
     for src in args.include:
@@ -319,6 +320,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="DAgger: this network drives (without the supervisor), the expert labels and takes over")
     p.add_argument("--policy-onnx", type=Path, default=None,
                    help="DAgger: run the network on onnxruntime from (or exporting to) this directory")
+    p.add_argument("--stop-window", type=float, default=0.0, metavar="S",
+                   help="record from S seconds before the lead's first stop (the expert drives unrecorded until "
+                        "then); 0: from the start")
     p.add_argument("--include", type=Path, nargs="+", default=[], metavar="DIR",
                    help="first link every episode of these datasets into --out (symlinks, no copy)")
     p.set_defaults(func=_cmd_generate)

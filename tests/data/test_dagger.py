@@ -85,3 +85,14 @@ def test_a_dagger_episode_is_driven_by_the_network_and_labelled_by_the_expert(tm
     plain = generate_episode(GenerateConfig(frames=16, frames_per_episode=16, image_size=(128, 96), seed=5), 3)
     assert "dagger" not in plain.tags
     assert not np.array_equal(plain.command_executed, rec.command_executed)
+
+
+def test_a_window_that_starts_mid_scenario_starts_with_the_expert_driving():
+    agent = _FakeAgent()
+    driver = PolicyDriver(agent, TakeoverConfig(handback_after_s=2.0))
+    driver.reset(expert_first_s=30.0)
+    good = FOLLOWING_POLICY.desired_gap_m(5.0)
+    assert driver.command(_Obs(30.0), _info(good), EXPERT_CMD) == EXPERT_CMD  # the network's history fills
+    assert driver.command(_Obs(31.9), _info(good), EXPERT_CMD) == EXPERT_CMD
+    assert driver.command(_Obs(32.0), _info(good), EXPERT_CMD) == NET_CMD
+    assert driver.takeovers == 0 and agent.seen == [None] * 3

@@ -6,6 +6,7 @@ import sys
 import time
 
 import numpy as np
+import pytest
 
 from fisheye_follow.data.check import check_dataset
 from fisheye_follow.data.episode_store import EpisodeReader, list_episodes
@@ -110,3 +111,23 @@ def test_gap_dart_moves_the_gap_and_leaves_the_clean_labels():
     # executed = expert + perturbation; the label is always the expert's own plan and command
     assert not np.allclose(dart.command_executed[:, 0], dart.command_expert[:, 0], atol=0.05)
     assert np.all(dart.gap_m > 0.5)
+
+
+def test_stop_window_records_the_approach_and_the_stop():
+    from fisheye_follow.sim.scenario import build_world, random_scenario
+    from fisheye_follow.data.generate import episode_seed, window_start_step
+
+    cfg = GenerateConfig(frames=40, frames_per_episode=40, image_size=(128, 96), seed=5, stop_window_s=3.0)
+    eid = next(i for i in range(50)  # the first episode whose lead stops well into the scenario
+               if (random_scenario(episode_seed(5, i)).tags[1] in ("stop_and_go", "emergency_stop")
+                   and window_start_step(cfg, build_world(random_scenario(episode_seed(5, i)),
+                                                          episode_seed(5, i))) > 100))
+    world = build_world(random_scenario(episode_seed(5, eid)), episode_seed(5, eid))
+    t_stop = world.lead_speed.first_stop_s()
+    rec = generate_episode(cfg, eid)
+    assert "stop_window" in rec.tags and len(rec.t_s) == 40
+    assert rec.t_s[0] == pytest.approx(t_stop - 3.0 + cfg.warmup_s, abs=0.11)  # after the window's warm-up
+    assert rec.lead_speed_mps[0] > 0.5 and rec.lead_speed_mps.min() < 0.05  # it comes to rest in the window
+    assert np.array_equal(rec.rgb, generate_episode(cfg, eid).rgb)  # deterministic
+    plain = generate_episode(GenerateConfig(frames=40, frames_per_episode=40, image_size=(128, 96), seed=5), eid)
+    assert plain.t_s[0] == pytest.approx(cfg.warmup_s) and "stop_window" not in plain.tags

@@ -237,3 +237,14 @@ def test_a_hint_beyond_the_end_of_the_path_projects_onto_the_extended_end_segmen
     assert s == pytest.approx(end + 3.0, abs=1e-6) and lat == pytest.approx(0.5, abs=1e-6)
     s_line, _ = Polyline.from_points([(0.0, 0.0), (1.0, 0.0), (2.0, 0.0)]).project((5.0, 0.0), s_min=4.0, s_max=6.0)
     assert float(s_line) == pytest.approx(5.0)
+
+
+def test_first_stop_is_when_the_profile_first_comes_to_rest_after_moving():
+    go_stop = SpeedProfile([SpeedPhase(5.0, 1.0, 10.0), SpeedPhase(0.0, 2.5, 4.0), SpeedPhase(5.0, 1.0, 10.0),
+                            SpeedPhase(0.0, 1.0, 10.0)])
+    assert go_stop.first_stop_s() == pytest.approx(12.0)  # 10 s to 5 m/s and cruise, 2 s braking at 2.5
+    # standing at the start is not a stop: the lead has not moved yet
+    from_rest = SpeedProfile([SpeedPhase(0.0, 1.0, 3.0), SpeedPhase(4.0, 2.0, 5.0), SpeedPhase(0.0, 4.0, 2.0)])
+    assert from_rest.first_stop_s() == pytest.approx(3.0 + 5.0 + 1.0)
+    assert SpeedProfile([SpeedPhase(8.0, 1.0, 20.0)], initial_speed_mps=8.0).first_stop_s() is None
+    assert SpeedProfile([SpeedPhase(0.5, 1.0, 5.0), SpeedPhase(0.0, 1.0, 5.0)]).first_stop_s() is None  # crawl

@@ -52,9 +52,11 @@ class PolicyDriver:
         self.agent, self.cfg = agent, cfg
         self.reset()
 
-    def reset(self) -> None:
+    def reset(self, expert_first_s: float | None = None) -> None:
+        """``expert_first_s``: the expert drives from this time until its hand-back rule gives the
+        network the wheel (an episode that starts mid-scenario: the network's history fills first)."""
         self.agent.reset()
-        self.expert_since_s: float | None = None  # time the expert took over; None: the network drives
+        self.expert_since_s: float | None = expert_first_s  # time the expert took over; None: the network drives
         self.takeovers = 0
         self.steps_network = 0
         self.steps_expert = 0

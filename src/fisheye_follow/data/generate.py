@@ -69,6 +69,7 @@ class GenerateConfig:
     policy_checkpoint: str = ""  # DAgger: this network drives (no supervisor), the expert labels (empty: off)
     policy_onnx_dir: str = ""  # run it on onnxruntime from this export (empty: PyTorch)
     takeover: TakeoverConfig = TakeoverConfig()  # DAgger: when the expert takes the wheel
+    stop_window_s: float = 0.0  # > 0: record from this long before the lead's first stop (0: from the start)
 
     @property
     def episodes(self) -> int:
@@ -161,7 +162,11 @@ def _drive_and_record(cfg: GenerateConfig, episode_id: int, seed: int) -> Episod
     gap_offset, k_gap = 0.0, expert.cfg.gains.k_gap
     a_gap = math.exp(-DT_S / cfg.gap_offset_tau_s)
     obs = sim.reset()
-    warmup = int(round(cfg.warmup_s / DT_S))
+    start = window_start_step(cfg, world)
+    warmup = start + int(round(cfg.warmup_s / DT_S))
+    sim.rendering = start <= 1
+    if driver is not None and start > 0:
+        driver.reset(expert_first_s=start * DT_S)  # the network gets the wheel once things are settled
     rows: dict[str, list] = {k: [] for k in (
         "rgb", "depth_m", "instance_id", "cls", "t_s", "ego_pose_world", "ego_speed_mps", "ego_accel_mps2",
         "ego_steer_rad", "odom_pose", "odom_speed_mps", "odom_yaw_rate_radps", "lead_pose_world", "lead_pose_ego",
@@ -170,7 +175,7 @@ def _drive_and_record(cfg: GenerateConfig, episode_id: int, seed: int) -> Episod
     info = sim.last_info
     while len(rows["t_s"]) < cfg.frames_per_episode and not sim.done:
         cmd = expert.step(obs)
-        if driver is not None:
+        if driver is not None and sim.steps >= start:
             executed = driver.command(obs, info, cmd)
         else:
             quiet = expert.last_safety_brake or info.gap_m < cfg.quiet_gap_m or sim.steps < warmup
@@ -187,6 +192,7 @@ def _drive_and_record(cfg: GenerateConfig, episode_id: int, seed: int) -> Episod
                                         ACTUATOR_LIMITS.steer_max_rad)))
         if sim.steps >= warmup and sim.steps % cfg.record_every == 0:
             _record(rows, sim, info, expert, obs, cmd, executed)
+        sim.rendering = sim.steps + 1 >= start  # the first step of the window sees a frame
         obs, info, _ = sim.step(executed)
     if sim.collision is not None and driver is not None:
         _drop_last(rows, int(round(1.0 / (cfg.record_every * DT_S))))  # the crash itself teaches nothing
@@ -197,9 +203,24 @@ def _drive_and_record(cfg: GenerateConfig, episode_id: int, seed: int) -> Episod
     arrays = {k: np.asarray(v) for k, v in rows.items()}
     return EpisodeRecord(
         episode_id=int(episode_id), scenario=spec.name, seed=seed, split=split_for(episode_id, cfg.test_fraction),
-        tags=list(getattr(spec, "tags", [])) + (["dagger"] if driver is not None else []), conditions=_jsonable(getattr(world, "conditions", {})),
+        tags=list(getattr(spec, "tags", [])) + (["dagger"] if driver is not None else [])
+        + (["stop_window"] if start > 0 else []), conditions=_jsonable(getattr(world, "conditions", {})),
         spec=spec.to_dict(), camera=camera_dict(sim.rig), dt_s=cfg.record_every * DT_S,
         generator_version=__version__, **arrays)
+
+
+def window_start_step(cfg: GenerateConfig, world) -> int:
+    """The control step the recorded window starts at: 0, or with ``stop_window_s`` the step that
+    long before the lead first comes to rest (0 when it never does within the scenario, or does
+    within the window).
+    Before it the expert drives with nothing rendered or recorded, so the frames of an episode
+    hold the approach and the stop itself rather than the first seconds of every scenario."""
+    if cfg.stop_window_s <= 0:
+        return 0
+    t_stop = world.lead_speed.first_stop_s()
+    if t_stop is None or t_stop > world.duration_s - 1.0:
+        return 0
+    return max(0, int(round((t_stop - cfg.stop_window_s) / DT_S)))
 
 
 def _drop_last(rows: dict, n: int) -> None:

@@ -105,6 +105,7 @@ class Simulation:
         self._obs_centre = np.array([p.mean(axis=0) for p in polys]).reshape(-1, 2)
         self._obs_radius = np.array([np.linalg.norm(p - c, axis=1).max() for p, c in zip(polys, self._obs_centre)])
         self.renderer = None
+        self.rendering = True  # False: steps skip the camera (a fast-forward no one looks at)
         if config.render:
             self.renderer = FisheyeRenderer(self.rig, GroundRaster(world.ground, seed=seed),
                                             config.max_render_distance_m)
@@ -217,7 +218,7 @@ class Simulation:
 
     def _render(self) -> Frame | None:
         self._last_jitter = (0.0, 0.0, 0.0)
-        if self.renderer is None or self.steps % self.cfg.render_every:
+        if self.renderer is None or not self.rendering or self.steps % self.cfg.render_every:
             return None
         jitter = self.lens.camera_jitter() if self.lens is not None else (0.0, 0.0, 0.0)
         self._last_jitter = jitter

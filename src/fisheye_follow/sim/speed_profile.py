@@ -89,6 +89,16 @@ class SpeedProfile:
         slope = np.diff(self.knot_v) / np.diff(self.knot_t)
         return np.where(inside, slope[kk], 0.0)
 
+    def first_stop_s(self, moving_mps: float = 1.0, stopped_mps: float = 0.05) -> float | None:
+        """The time (s) the profile first comes to rest after having moved at ``moving_mps`` or more
+        (a stop-and-go stop, an emergency stop, the stop before the end); None if it never does."""
+        moved = False
+        for t, v in zip(self.knot_t, self.knot_v):
+            moved = moved or v >= moving_mps
+            if moved and v < stopped_mps:
+                return float(t)
+        return None
+
     def distance_at(self, t):
         """Distance travelled (m) since t = 0."""
         t = np.asarray(t, dtype=np.float64)
