@@ -33,6 +33,7 @@ def test_summary_counts_and_distributions(root):
     assert np.isclose(s["distributions"]["ego_speed_mps"]["all"]["p50"], 5.0)
     assert s["distributions"]["gap_m"]["all"]["n"] == 10
     assert s["lead_visibility"]["train"]["fraction_frames_visible"] == 1.0
+    assert s["lead_stops"]["frames"] == 10
     assert s["broken"] == {}
 
 
@@ -52,3 +53,17 @@ def test_sample_sheet_is_written(root, tmp_path):
     assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
     again = write_sample_sheet(root, tmp_path / "again.png", n=3, seed=0)
     assert again.read_bytes() == data  # the seed fixes the samples (and the picture)
+
+
+def test_summary_counts_the_lead_stops_a_recording_holds_and_misses(tmp_path):
+    phases = [{"speed_mps": 5.0, "accel_mps2": 1.0, "duration_s": 10.0},  # at rest at t = 12 s
+              {"speed_mps": 0.0, "accel_mps2": 2.5, "duration_s": 6.0}]
+    for eid, t0 in ((0, 1.0), (1, 11.7)):  # recorded 1.0-1.5 s (misses the stop), 11.7-12.2 s (holds it)
+        rec = synthetic_record(episode_id=eid, n=6)
+        rec.spec = {**rec.spec, "lead_phases": phases, "lead_initial_speed_mps": 0.0, "duration_s": 30.0}
+        rec.t_s = np.round(t0 + 0.1 * np.arange(6), 6)
+        rec.lead_speed_mps = np.where(rec.t_s >= 12.0, 0.0, 5.0)
+        write_episode(tmp_path, rec)
+    st = dataset_summary(tmp_path)["lead_stops"]
+    assert st["episodes_lead_stops"] == 2 and st["episodes_stop_recorded"] == 1
+    assert st["frames_lead_stopped"] == 3 and np.isclose(st["fraction_frames_lead_stopped"], 3 / 12)

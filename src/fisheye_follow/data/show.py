@@ -86,7 +86,9 @@ def dataset_summary(root) -> dict:
     and frames per split), ``by_condition`` (categorical conditions: counts per value; numeric ones:
     statistics over episodes), ``distributions`` (per-frame statistics of speeds, gap, gap error,
     lateral error, per split and overall), ``lead_visibility`` (fraction of frames with the lead in
-    view, visible pixels when in view), ``broken`` (files that failed validation, with reasons).
+    view, visible pixels when in view), ``lead_stops`` (frames with the lead at rest; episodes whose
+    lead comes to rest within the scenario, and how many of them recorded that stop: a window from
+    the start of a long scenario misses it), ``broken`` (files that failed validation, with reasons).
     """
     counts = {k: defaultdict(float) for k in ("episodes", "frames", "duration_s")}
     by_scenario: dict = defaultdict(lambda: defaultdict(lambda: defaultdict(int)))
@@ -95,6 +97,7 @@ def dataset_summary(root) -> dict:
     num_cond: dict = defaultdict(list)
     series: dict = defaultdict(lambda: defaultdict(list))
     visible: dict = defaultdict(list)
+    stops = {"frames": 0, "frames_lead_stopped": 0, "episodes_lead_stops": 0, "episodes_stop_recorded": 0}
     broken = {}
     for path in list_episodes(root):
         try:
@@ -120,6 +123,7 @@ def dataset_summary(root) -> dict:
         for name in _DISTRIBUTIONS:
             series[name][s].append(v[name])
         visible[s].append(v["lead_visible_px"])
+        _count_stops(stops, m["spec"], v)
 
     def plain(d):
         return {k: plain(x) for k, x in d.items()} if isinstance(d, dict) else d
@@ -145,8 +149,24 @@ def dataset_summary(root) -> dict:
         "by_condition": {**plain(cat_cond), **{k: _stats(x) for k, x in num_cond.items()}},
         "distributions": distributions,
         "lead_visibility": vis,
+        "lead_stops": {**stops, "fraction_frames_lead_stopped": stops["frames_lead_stopped"] / max(stops["frames"], 1)},
         "broken": broken,
     }
+
+
+def _count_stops(stops: dict, spec: dict, v: dict, stopped_mps: float = 0.05) -> None:
+    """Add one episode to the ``lead_stops`` counts (in place)."""
+    stops["frames"] += len(v["lead_speed_mps"])
+    stops["frames_lead_stopped"] += int((np.asarray(v["lead_speed_mps"]) < stopped_mps).sum())
+    if "lead_phases" not in spec:
+        return
+    from ..sim.speed_profile import SpeedProfile
+
+    t_stop = SpeedProfile.from_dicts(spec["lead_phases"], spec.get("lead_initial_speed_mps", 0.0)).first_stop_s()
+    if t_stop is None or t_stop > float(spec.get("duration_s", np.inf)) - 1.0:
+        return
+    stops["episodes_lead_stops"] += 1
+    stops["episodes_stop_recorded"] += int(len(v["t_s"]) > 0 and t_stop <= float(v["t_s"][-1]))
 
 
 # ---------------------------------------------------------------------------------------------- sheet
