@@ -174,6 +174,38 @@ def test_a_gap_estimate_that_jumps_away_is_capped_and_a_car_standing_close_waits
     assert not agent._standing_close and cmd.accel_mps2 == 1.0
 
 
+def test_the_standstill_latch_does_not_set_again_before_the_car_has_moved(tiny_config):
+    """A lead pulling away from a car standing close behind it: once released, the gap estimate
+    (capped to grow 1 m/s) still reads close for a while, and the car is still standing. Setting the
+    latch again then held the car for good when the lead's mask got too small to release it."""
+    agent = _agent(tiny_config)
+    col = agent._ground_x[:, agent._ground_x.shape[1] // 2]
+    rows = np.flatnonzero(np.isfinite(col))
+    gap_of = lambda r: col[r] - 3.6  # noqa: E731
+    near = rows[-1]
+    off = next(r for r in rows[::-1] if gap_of(r) > agent.sup.standstill_gap_m + 1.0)
+    go = Command(accel_mps2=1.0, steer_rad=0.0)
+    for k in range(5):  # standing close behind a stopped lead
+        agent._guard(go, _out(agent, near, lead_x=5.0, lead_v=0.0), v=0.0, t_s=0.05 * k)
+    assert agent._standing_close
+    agent._guard(go, _out(agent, off, lead_x=9.0, lead_v=2.0, cells=9), v=0.0, t_s=0.3)  # it moves off
+    assert not agent._standing_close
+    # the mask of the lead driving away shrinks below a whole lead while the capped estimate still
+    # reads closer than the standstill gap and the car has not started yet: no new latch
+    gaps = []
+    for k in range(7, 80):
+        cmd = agent._guard(go, _out(agent, off, lead_x=9.0, lead_v=2.0, cells=3), v=0.1, t_s=0.05 * k)
+        gaps.append(agent.last_gap_m)
+        assert not agent._standing_close
+    assert min(gaps) < agent.sup.standstill_gap_m
+    assert cmd.accel_mps2 == 1.0  # once the estimate has grown past the gap limits, the plan drives
+    # once it has driven and comes to rest close behind the lead again, the latch holds it again
+    agent._guard(go, _out(agent, off, lead_x=9.0, lead_v=2.0, cells=9), v=2.0, t_s=2.0)
+    for k in range(5):
+        cmd = agent._guard(go, _out(agent, near, lead_x=5.0, lead_v=0.0), v=0.0, t_s=2.05 + 0.05 * k)
+    assert agent._standing_close and cmd.accel_mps2 < 0
+
+
 def test_stray_mask_cells_do_not_set_the_geometric_range(tiny_config):
     """A stray kept cell at the lens's far side meets the road behind the car (measured: a gap of
     -24 m that stopped the car before a right-angle turn); a small second blob is not the lead either."""

@@ -65,6 +65,9 @@ class SupervisorConfig:
     # metres of road and its rate is noise (it braked a car that was 9 m too far behind)
 
 
+STANDING_MPS = 0.3  # below: the car stands (the standstill latch)
+
+
 class E2EAgent:
     privileged = False
 
@@ -98,6 +101,7 @@ class E2EAgent:
         self._net_gaps: list[tuple[float, float]] = []  # (t_s, the network's gap) over the rate window
         self._gaps: list[tuple[float, float]] = []  # (t_s, gap used) over the standstill memory
         self._standing_close = False  # latched: stopped close behind the lead
+        self._standstill_armed = True  # the latch sets only when the car has come to rest since its last release
         self._lost_close = False  # latched when a close lead is lost: stop until it is seen well ahead
 
     def step(self, obs: Observation) -> Command:
@@ -213,10 +217,17 @@ class E2EAgent:
         floor = self.sup.headway_gap_m + self.sup.min_headway_s * v
         if gap < floor and closing > -0.3:  # too close for the speed, and the gap is not opening
             a = min(a, -self.sup.headway_decel_per_m * (floor - gap))
-        if v < 0.3 and gap < self.sup.standstill_gap_m:
+        if v >= STANDING_MPS:
+            self._standstill_armed = True
+        if self._standstill_armed and v < STANDING_MPS and gap < self.sup.standstill_gap_m:
             self._standing_close = True
         if self._standing_close and geo is not None and geo >= self.sup.standstill_gap_m and self._whole(out):
-            self._standing_close = False  # the lead's base is on the road beyond: it has moved off
+            # the lead's base is on the road beyond: it has moved off. The capped gap still reads
+            # close for a second or two while the lead pulls away, and the car has not moved yet: a
+            # latch that set again then held the car for good once a lead at dusk or night was too
+            # far for a whole mask (measured: stopped at the route's first stop, all weather variants)
+            self._standing_close = False
+            self._standstill_armed = False
         if self._standing_close:
             a = min(a, -1.0)  # standing close behind the lead: wait until it moves off
         a = max(ACTUATOR_LIMITS.accel_min_mps2, a)
