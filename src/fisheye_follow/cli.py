@@ -79,9 +79,9 @@ def _cmd_generate(args) -> int:
                          stop_window_s=args.stop_window)
     if cfg.policy_checkpoint and not Path(cfg.policy_checkpoint).is_file():
         raise FisheyeFollowError(f"--policy-checkpoint {cfg.policy_checkpoint}: no such file")
-    for src in args.include:
-        from .data.episode_store import link_episodes
+    from .data.episode_store import link_episodes
 
+    for src in args.include:
         try:
             linked, present = link_episodes(src, args.out)
         except (FileNotFoundError, FileExistsError) as e:

@@ -164,7 +164,6 @@ def _drive_and_record(cfg: GenerateConfig, episode_id: int, seed: int) -> Episod
     obs = sim.reset()
     start = window_start_step(cfg, world)
     warmup = start + int(round(cfg.warmup_s / DT_S))
-    sim.rendering = start <= 1
     if driver is not None and start > 0:
         driver.reset(expert_first_s=start * DT_S)  # the network gets the wheel once things are settled
     rows: dict[str, list] = {k: [] for k in (
@@ -217,10 +216,17 @@ def window_start_step(cfg: GenerateConfig, world) -> int:
     hold the approach and the stop itself rather than the first seconds of every scenario."""
     if cfg.stop_window_s <= 0:
         return 0
-    t_stop = world.lead_speed.first_stop_s()
-    if t_stop is None or t_stop > world.duration_s - 1.0:
+    t_stop = first_stop_in_scenario_s(world.lead_speed, world.duration_s)
+    if t_stop is None:
         return 0
     return max(0, int(round((t_stop - cfg.stop_window_s) / DT_S)))
+
+
+def first_stop_in_scenario_s(lead_speed, duration_s: float) -> float | None:
+    """When the lead (its :class:`SpeedProfile`) first comes to rest, if that is at least 1 s before
+    the scenario ends; else None."""
+    t_stop = lead_speed.first_stop_s()
+    return t_stop if t_stop is not None and t_stop <= duration_s - 1.0 else None
 
 
 def _drop_last(rows: dict, n: int) -> None:

@@ -161,9 +161,11 @@ def _count_stops(stops: dict, spec: dict, v: dict, stopped_mps: float = 0.05) ->
     if "lead_phases" not in spec:
         return
     from ..sim.speed_profile import SpeedProfile
+    from .generate import first_stop_in_scenario_s
 
-    t_stop = SpeedProfile.from_dicts(spec["lead_phases"], spec.get("lead_initial_speed_mps", 0.0)).first_stop_s()
-    if t_stop is None or t_stop > float(spec.get("duration_s", np.inf)) - 1.0:
+    profile = SpeedProfile.from_dicts(spec["lead_phases"], spec.get("lead_initial_speed_mps", 0.0))
+    t_stop = first_stop_in_scenario_s(profile, float(spec.get("duration_s", np.inf)))
+    if t_stop is None:
         return
     stops["episodes_lead_stops"] += 1
     stops["episodes_stop_recorded"] += int(len(v["t_s"]) > 0 and t_stop <= float(v["t_s"][-1]))
