@@ -131,3 +131,16 @@ def test_stop_window_records_the_approach_and_the_stop():
     assert np.array_equal(rec.rgb, generate_episode(cfg, eid).rgb)  # deterministic
     plain = generate_episode(GenerateConfig(frames=40, frames_per_episode=40, image_size=(128, 96), seed=5), eid)
     assert plain.t_s[0] == pytest.approx(cfg.warmup_s) and "stop_window" not in plain.tags
+
+
+def test_require_tag_skips_draws_without_it():
+    from fisheye_follow.data.generate import EpisodeFailed, episode_seed
+    from fisheye_follow.sim.scenario import random_scenario
+
+    cfg = GenerateConfig(frames=10, frames_per_episode=10, image_size=(128, 96), seed=5, require_tag="junction_stop")
+    eid = next(i for i in range(50) if "junction_stop" not in random_scenario(episode_seed(5, i)).tags)
+    rec = generate_episode(cfg, eid)  # its first draw has no junction stop: a later one is driven
+    assert "junction_stop" in rec.tags and len(rec.t_s) == 10
+    with pytest.raises(EpisodeFailed, match="has the tag 'no_such_tag'"):
+        generate_episode(GenerateConfig(frames=10, frames_per_episode=10, image_size=(128, 96), seed=5,
+                                        require_tag="no_such_tag"), eid)

@@ -11,8 +11,8 @@ from fisheye_follow.errors import FisheyeFollowError
 from fisheye_follow.protocol import EGO_CAR, FOLLOWING_POLICY, LEAD_CAR
 from fisheye_follow.sim.road import PIECE_TYPES, MaterialRaster, ground_bounds
 from fisheye_follow.sim.road_users import PASSING_CLEARANCE_M, path_clearance, timing_violations
-from fisheye_follow.sim.scenario import (SUITE_PAPER, PlanItem, ScenarioSpec, build_world, get_scenario,
-                                        phases_for_plan, plot_world_topdown, random_scenario, validate)
+from fisheye_follow.sim.scenario import (STOP_LINE_BEFORE_TURN_M, SUITE_PAPER, PlanItem, ScenarioSpec, build_world,
+                                        get_scenario, phases_for_plan, plot_world_topdown, random_scenario, validate)
 from fisheye_follow.sim.scene_types import Material
 from fisheye_follow.sim.speed_profile import SpeedProfile
 
@@ -277,6 +277,28 @@ def test_random_scenarios_vary_widely():
     for s in specs:
         json.loads(json.dumps(s.to_dict()))
         assert ScenarioSpec.from_dict(s.to_dict()).to_dict() == s.to_dict()
+
+
+def test_junction_stops_halt_the_lead_at_the_stop_line_then_it_turns():
+    from fisheye_follow.sim.road import build_road
+
+    seed = next(i for i in range(60) if "junction_stop" in random_scenario(i).tags)
+    spec = random_scenario(seed)
+    assert spec.tags[1] in ("cruise", "stop_and_go")
+    road = build_road(spec.route, spec.road)
+    lines = [s0 + pc.params["approach_m"] - STOP_LINE_BEFORE_TURN_M
+             for pc, (s0, _) in zip(road.pieces, road.piece_ranges) if pc.kind == "intersection"]
+    w = build_world(spec, seed)
+    t = np.arange(0.0, w.duration_s, 0.05)
+    standing = t[w.lead_speed.speed_at(t) == 0.0]
+    s_standing = np.array([w.lead_s_at(x) for x in standing])
+    at_line = [abs(s_standing - x).min() < 0.5 for x in lines]  # (some lines have no stop)
+    assert any(at_line)
+    x = lines[at_line.index(True)]
+    assert (abs(s_standing - x) < 0.5).sum() * 0.05 >= 1.0  # it stands there at least a second
+    # the turn it stops for comes right after (its curvature starts within 10 m of the stop)
+    k = np.abs(np.interp(np.arange(x, x + 12.0, 0.5), road.lead_path.s, road.lead_kappa))
+    assert k.max() > 0.05
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])

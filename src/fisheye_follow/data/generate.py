@@ -70,6 +70,7 @@ class GenerateConfig:
     policy_onnx_dir: str = ""  # run it on onnxruntime from this export (empty: PyTorch)
     takeover: TakeoverConfig = TakeoverConfig()  # DAgger: when the expert takes the wheel
     stop_window_s: float = 0.0  # > 0: record from this long before the lead's first stop (0: from the start)
+    require_tag: str = ""  # only scenarios with this tag (e.g. junction_stop): other draws are skipped
 
     @property
     def episodes(self) -> int:
@@ -110,6 +111,7 @@ class _Perturbation:
 
 
 MAX_ATTEMPTS = 4
+MAX_TAG_DRAWS = 64  # with require_tag: draws looked at per episode for one that has the tag
 
 
 def generate_episode(cfg: GenerateConfig, episode_id: int) -> EpisodeRecord:
@@ -117,16 +119,28 @@ def generate_episode(cfg: GenerateConfig, episode_id: int) -> EpisodeRecord:
 
     A drawn scenario that cannot be built, or that the expert does not drive without collision, is
     replaced by the next draw (``attempt`` 1, 2, ...), deterministically; after ``MAX_ATTEMPTS``
-    the episode fails with the reasons.
+    the episode fails with the reasons. With ``require_tag``, draws without the tag are skipped
+    (not counted as attempts).
     """
     errors = []
-    for attempt in range(MAX_ATTEMPTS):
-        seed = episode_seed(cfg.seed, episode_id) + attempt * 104_729
+    seeds = (episode_seed(cfg.seed, episode_id) + draw * 104_729 for draw in range(MAX_TAG_DRAWS))
+    if cfg.require_tag:
+        seeds = (seed for seed in seeds if _has_tag(seed, cfg.require_tag))
+    for attempt, seed in zip(range(MAX_ATTEMPTS), seeds):
         try:
             return _drive_and_record(cfg, episode_id, seed)
         except (FisheyeFollowError, EpisodeFailed) as exc:
             errors.append(f"attempt {attempt} (seed {seed}): {exc}")
-    raise EpisodeFailed(f"episode {episode_id}: no usable scenario in {MAX_ATTEMPTS} draws: " + "; ".join(errors))
+    if not errors:
+        raise EpisodeFailed(f"episode {episode_id}: none of {MAX_TAG_DRAWS} draws has the tag {cfg.require_tag!r}")
+    raise EpisodeFailed(f"episode {episode_id}: no usable scenario in {len(errors)} draws: " + "; ".join(errors))
+
+
+def _has_tag(seed: int, tag: str) -> bool:
+    try:
+        return tag in random_scenario(seed).tags
+    except FisheyeFollowError:
+        return False
 
 
 class EpisodeFailed(RuntimeError):

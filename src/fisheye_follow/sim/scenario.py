@@ -33,6 +33,10 @@ TIMES_OF_DAY = ("day", "dusk", "night")
 END_MARGIN_M = 10.0
 #: Distance (m) from the lead's reference point back to the ego's, beyond the bumper gap.
 REF_TO_REF_EXTRA_M = LEAD_CAR.rear_overhang_m + EGO_CAR.front_bumper_x_m
+# a lead stopping at a junction stands with its reference point this far before the turn starts (the
+# stop line is 4.6 m before it, and the lead stops 1 m before the line)
+STOP_LINE_BEFORE_TURN_M = 4.6 + LEAD_CAR.front_bumper_x_m + 1.0
+JUNCTION_STOP_P = 0.6  # chance that a random scenario's lead (cruise, stop-and-go) stops at an intersection
 
 
 # ----------------------------------------------------------------------------- conditions
@@ -350,14 +354,13 @@ def _route_spec() -> dict:
     style = RoadStyle.from_dict(CAMPUS_ROAD)
     pieces = _route_pieces()
     starts = piece_starts_m(pieces, style)
-    stop_before_line = 4.6 + LEAD_CAR.front_bumper_x_m + 1.0  # the stop line is 4.6 m before the turn starts
     j1, j1_out = _junction_span(pieces, style, 3)
     rb_in, rb_out = _junction_span(pieces, style, 7)
     j2, j2_out = _junction_span(pieces, style, 11)
     cruise, turn, a = 5.5, 3.5, 1.2
-    items = [PlanItem(cruise, j1 - stop_before_line, 0, a), PlanItem(0.0, 0, 5.0, a),
+    items = [PlanItem(cruise, j1 - STOP_LINE_BEFORE_TURN_M, 0, a), PlanItem(0.0, 0, 5.0, a),
              PlanItem(turn, j1_out + 5.0, 0, a), PlanItem(cruise, rb_in - 5.0, 0, a),
-             PlanItem(4.0, rb_out + 5.0, 0, a), PlanItem(cruise, j2 - stop_before_line, 0, a),
+             PlanItem(4.0, rb_out + 5.0, 0, a), PlanItem(cruise, j2 - STOP_LINE_BEFORE_TURN_M, 0, a),
              PlanItem(0.0, 0, 5.0, a), PlanItem(turn, j2_out + 5.0, 0, a), PlanItem(cruise, starts[-1], 0, a)]
     lead_start = 15.0
     phases = phases_for_plan(items, lead_start, 4.0)
@@ -646,10 +649,13 @@ def plan_speed_phases(s_grid, v_limit, stops, v0: float, accel, decel) -> list[d
     return phases
 
 
-def _random_profile(rng, road: Road, lead_start: float) -> tuple[str, list[dict], float, float]:
-    """(profile kind, speed phases, initial speed, arc length of its key event): limits from each
+def _random_profile(rng, road: Road, lead_start: float,
+                    junction_rng=None) -> tuple[str, list[dict], float, float, int]:
+    """(profile kind, speed phases, initial speed, arc length of its key event, stops at junctions): limits from each
     piece's curvature (2 m/s^2 lateral) plus the events of the kind: stops, an emergency stop, a
-    sudden start."""
+    sudden start. With ``junction_rng`` a cruising or stop-and-go lead also stops at the stop line
+    of an intersection (each with :data:`JUNCTION_STOP_P`) and then turns: these draws come from
+    their own generator, so the rest of the scenario is what it was without them."""
     kind = str(rng.choice(["cruise", "stop_and_go", "emergency_stop", "sudden_accel"], p=[0.3, 0.3, 0.2, 0.2]))
     cruise = float(rng.uniform(3.0, 12.0))
     a, d = float(rng.uniform(0.8, 2.0)), float(rng.uniform(1.0, 2.5))
@@ -679,11 +685,31 @@ def _random_profile(rng, road: Road, lead_start: float) -> tuple[str, list[dict]
         acc[:] = float(rng.uniform(2.0, 3.0))
         if v0 == 0.0:
             stops.append((0, float(rng.uniform(2.0, 6.0))))
+    at = []
+    if junction_rng is not None and kind in ("cruise", "stop_and_go"):
+        at = _junction_stops(junction_rng, road, s)
+    if at:
+        stops = [st for st in stops if all(abs(s[st[0]] - s[k]) > 15.0 for k, _ in at)] + at
     stops.sort()
     phases = plan_speed_phases(s, lim, stops, v0, acc, dec)
     if kind == "sudden_accel" and v0 > 0:  # hold the low speed a while before the sudden acceleration
         phases.insert(0, {"speed_mps": v0, "accel_mps2": 1.0, "duration_s": float(rng.uniform(2.0, 6.0))})
-    return kind, phases, (0.0 if stops[0][0] == 0 else v0), event_s
+    return kind, phases, (0.0 if stops[0][0] == 0 else v0), event_s, len(at)
+
+
+def _junction_stops(rng, road: Road, s_grid: np.ndarray) -> list[tuple[int, float]]:
+    """``[(grid index, hold_s)]``: stops at the stop lines of the route's intersections, each with
+    :data:`JUNCTION_STOP_P`, standing 1-5 s (the route scenario's stop-then-turn, which the other
+    profiles never put before a turn). ``s_grid``: the profile's arc lengths (m, equally spaced)."""
+    stops = []
+    for pc, (s0, _) in zip(road.pieces, road.piece_ranges):
+        if pc.kind != "intersection":
+            continue
+        take, hold = rng.random() < JUNCTION_STOP_P, float(rng.uniform(1.0, 5.0))
+        x = s0 + pc.params["approach_m"] - STOP_LINE_BEFORE_TURN_M
+        if take and s_grid[0] + 15.0 < x < s_grid[-1] - 15.0:
+            stops.append((int(np.searchsorted(s_grid, x)), hold))
+    return stops
 
 
 def random_scenario(seed: int) -> ScenarioSpec:
@@ -704,7 +730,8 @@ def random_scenario(seed: int) -> ScenarioSpec:
         if not _self_clear(road):
             continue
         lead_start = 15.0 + float(rng.uniform(0.0, 20.0))
-        kind, phases, v0, event_s = _random_profile(rng, road, lead_start)
+        kind, phases, v0, event_s, at_junctions = _random_profile(rng, road, lead_start,
+                                                    np.random.default_rng([int(seed), 0x57095]))
         profile = SpeedProfile.from_dicts(phases, v0)
         t_end = _time_to_reach(profile, lead_start, road.lead_path.length - END_MARGIN_M - 5.0)
         t_event = _time_to_reach(profile, lead_start, event_s) + 10.0  # see the event and what follows
@@ -725,7 +752,8 @@ def random_scenario(seed: int) -> ScenarioSpec:
              "route": pieces, "road": road_d, "lead_phases": phases, "lead_initial_speed_mps": v0,
              "lead_start_s_m": lead_start, "ego_initial_speed_mps": v0, "duration_s": duration,
              "conditions": cond, "scenery_density": round(float(rng.uniform(0.3, 1.8)), 2), "road_users": users,
-             "tags": ["random", kind, cond["time_of_day"]] + (["rain"] if cond["rain"] > 0 else [])}
+             "tags": ["random", kind, cond["time_of_day"]] + (["rain"] if cond["rain"] > 0 else [])
+             + (["junction_stop"] if at_junctions else [])}
         narrow = [(pc, rg) for pc, rg in zip(road.pieces, road.piece_ranges) if pc.kind == "narrow"]
         if narrow and rng.random() < 0.6:
             pc, (s0, s1) = narrow[int(rng.integers(len(narrow)))]
