@@ -164,6 +164,36 @@ def test_losing_a_close_lead_stops_the_car_until_the_lead_is_seen_farther_away(t
     assert accels[-1] == 1.0  # then the plan drives again
 
 
+def test_a_lead_pulling_away_from_a_standing_car_is_not_latched_as_lost_when_its_mask_shrinks(tiny_config):
+    from fisheye_follow.agents.base import Observation
+    from fisheye_follow.sim.odometry import OdometryReading
+
+    agent = _agent(tiny_config)
+    col = agent._ground_x[:, agent._ground_x.shape[1] // 2]
+    rows = np.flatnonzero(np.isfinite(col))
+    near = rows[-2]
+
+    def drive(agent, outputs, v):
+        agent.engine.step = lambda *a, **k: outputs.pop(0)
+        agent.follower.command = lambda *a, **k: Command(accel_mps2=1.0, steer_rad=0.0)
+        for _ in range(len(outputs)):
+            agent.clock_s = getattr(agent, "clock_s", 0.0) + 0.05
+            odo = OdometryReading(t=agent.clock_s, pose_odom=(0.0, 0.0, 0.0), speed_mps=v, yaw_rate_radps=0.0)
+            agent.step(Observation(image=None, t_s=agent.clock_s, odometry=odo))
+
+    # standing close behind the lead (a mask of 24 cells), which then pulls away: for a frame its
+    # mask keeps 4 cells (below a quarter of its median), then it is seen whole farther ahead
+    drive(agent, [_out(agent, near, lead_x=5.5, lead_v=0.0, cells=24) for _ in range(20)], v=0.0)
+    assert agent.last_gap_m < SupervisorConfig().lost_close_gap_m
+    drive(agent, [_out(agent, near, lead_x=5.5, lead_v=1.0, cells=4)], v=0.0)
+    assert not agent._lost_close and agent.interventions["lead_lost"] == 0
+    # the same shrink while the car still rolls towards the lead: under the bonnet, latched
+    moving = _agent(tiny_config)
+    drive(moving, [_out(moving, near, lead_x=5.5, lead_v=0.0, cells=24) for _ in range(20)], v=1.0)
+    drive(moving, [_out(moving, near, lead_x=5.5, lead_v=0.0, cells=4)], v=1.0)
+    assert moving._lost_close and moving.interventions["lead_lost"] == 1
+
+
 def test_a_gap_estimate_that_jumps_away_is_capped_and_a_car_standing_close_waits_for_the_lead_to_move(tiny_config):
     sup = SupervisorConfig()
     agent = _agent(tiny_config)

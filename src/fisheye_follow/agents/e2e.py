@@ -111,7 +111,7 @@ class E2EAgent:
         v = float(odo.speed_mps) if np.isfinite(odo.speed_mps) else 0.0
         yaw_rate = float(odo.yaw_rate_radps) if np.isfinite(odo.yaw_rate_radps) else 0.0
         waypoints = self._waypoints(out, obs)
-        seen = waypoints is not None and out.mask_cells > 0 and not self._vanishing(out.mask_cells, obs.t_s)
+        seen = waypoints is not None and out.mask_cells > 0 and not self._vanishing(out.mask_cells, obs.t_s, v)
         if seen:
             self.last_seen_t = obs.t_s
         if waypoints is None:
@@ -121,7 +121,10 @@ class E2EAgent:
         if self.sup.enabled:
             lost_for = obs.t_s - (self.last_seen_t if self.last_seen_t is not None else obs.t_s)
             close = self.last_gap_m is not None and self.last_gap_m < self.sup.lost_close_gap_m
-            if not seen and close:
+            if not seen and close and v >= STANDING_MPS:
+                # a lead cannot go under the bonnet of a standing car: one that pulls away from it
+                # loses mask cells as it goes (measured: 14 of 50), and latching here held the car
+                # 2 s while the lead drove off; the standstill latch guards a standing car instead
                 self._lost_close = True
             if self._lost_close and seen:  # released once the lead is seen whole and its base not close
                 geo = self._geometric_gap(out, obs.t_s)
@@ -138,12 +141,14 @@ class E2EAgent:
         """The plan to follow, None on a fault (the multi-stage agent plans here from the explicit outputs)."""
         return out.waypoints
 
-    def _vanishing(self, cells: int, t_s: float) -> bool:
-        """A lead last seen close whose mask collapses (it leaves the image below the bonnet)."""
+    def _vanishing(self, cells: int, t_s: float, v: float = STANDING_MPS) -> bool:
+        """A lead last seen close whose mask collapses (it leaves the image below the bonnet) while
+        the car moves (``v`` m/s: a standing car's lead cannot go under its bonnet)."""
         self._cells = [c for c in self._cells if t_s - 1.0 <= c[0] < t_s] + [(t_s, int(cells))]
         close = self.last_gap_m is not None and self.last_gap_m < self.sup.lost_close_gap_m
         recent = float(np.median([c[1] for c in self._cells]))
-        return close and len(self._cells) >= 5 and cells < self.sup.lost_cells_fraction * recent
+        return (close and v >= STANDING_MPS and len(self._cells) >= 5
+                and cells < self.sup.lost_cells_fraction * recent)
 
     def _whole(self, out: EngineOutput) -> bool:
         """Enough of a lead kept to trust its lowest cells as its base: a lead right in front leaves
