@@ -299,6 +299,11 @@ def test_junction_stops_halt_the_lead_at_the_stop_line_then_it_turns():
     # the turn it stops for comes right after (its curvature starts within 10 m of the stop)
     k = np.abs(np.interp(np.arange(x, x + 12.0, 0.5), road.lead_path.s, road.lead_kappa))
     assert k.max() > 0.05
+    # the tag is only given when the stop comes within the scenario (the duration is drawn apart)
+    for spec in (random_scenario(i) for i in range(40)):
+        if "junction_stop" in spec.tags:
+            prof = SpeedProfile.from_dicts(spec.lead_phases, spec.lead_initial_speed_mps)
+            assert prof.first_stop_s() < spec.duration_s - 1.0
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])

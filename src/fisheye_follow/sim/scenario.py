@@ -650,8 +650,9 @@ def plan_speed_phases(s_grid, v_limit, stops, v0: float, accel, decel) -> list[d
 
 
 def _random_profile(rng, road: Road, lead_start: float,
-                    junction_rng=None) -> tuple[str, list[dict], float, float, int]:
-    """(profile kind, speed phases, initial speed, arc length of its key event, stops at junctions): limits from each
+                    junction_rng=None) -> tuple[str, list[dict], float, float, list[float]]:
+    """(profile kind, speed phases, initial speed, arc length of its key event, arc lengths of its
+    stops at junctions): limits from each
     piece's curvature (2 m/s^2 lateral) plus the events of the kind: stops, an emergency stop, a
     sudden start. With ``junction_rng`` a cruising or stop-and-go lead also stops at the stop line
     of an intersection (each with :data:`JUNCTION_STOP_P`) and then turns: these draws come from
@@ -694,7 +695,7 @@ def _random_profile(rng, road: Road, lead_start: float,
     phases = plan_speed_phases(s, lim, stops, v0, acc, dec)
     if kind == "sudden_accel" and v0 > 0:  # hold the low speed a while before the sudden acceleration
         phases.insert(0, {"speed_mps": v0, "accel_mps2": 1.0, "duration_s": float(rng.uniform(2.0, 6.0))})
-    return kind, phases, (0.0 if stops[0][0] == 0 else v0), event_s, len(at)
+    return kind, phases, (0.0 if stops[0][0] == 0 else v0), event_s, [float(s[k]) for k, _ in at]
 
 
 def _junction_stops(rng, road: Road, s_grid: np.ndarray) -> list[tuple[int, float]]:
@@ -730,7 +731,7 @@ def random_scenario(seed: int) -> ScenarioSpec:
         if not _self_clear(road):
             continue
         lead_start = 15.0 + float(rng.uniform(0.0, 20.0))
-        kind, phases, v0, event_s, at_junctions = _random_profile(rng, road, lead_start,
+        kind, phases, v0, event_s, junction_stops_m = _random_profile(rng, road, lead_start,
                                                     np.random.default_rng([int(seed), 0x57095]))
         profile = SpeedProfile.from_dicts(phases, v0)
         t_end = _time_to_reach(profile, lead_start, road.lead_path.length - END_MARGIN_M - 5.0)
@@ -753,7 +754,8 @@ def random_scenario(seed: int) -> ScenarioSpec:
              "lead_start_s_m": lead_start, "ego_initial_speed_mps": v0, "duration_s": duration,
              "conditions": cond, "scenery_density": round(float(rng.uniform(0.3, 1.8)), 2), "road_users": users,
              "tags": ["random", kind, cond["time_of_day"]] + (["rain"] if cond["rain"] > 0 else [])
-             + (["junction_stop"] if at_junctions else [])}
+             + (["junction_stop"] if any(_time_to_reach(profile, lead_start, x) < duration - 1.0
+                                         for x in junction_stops_m) else [])}
         narrow = [(pc, rg) for pc, rg in zip(road.pieces, road.piece_ranges) if pc.kind == "narrow"]
         if narrow and rng.random() < 0.6:
             pc, (s0, s1) = narrow[int(rng.integers(len(narrow)))]
