@@ -123,8 +123,8 @@ class E2EAgent:
             close = self.last_gap_m is not None and self.last_gap_m < self.sup.lost_close_gap_m
             if not seen and close and v >= STANDING_MPS:
                 # a lead cannot go under the bonnet of a standing car: one that pulls away from it
-                # loses mask cells as it goes (measured: 4 of 45 for a frame), and latching here held the car
-                # 2 s while the lead drove off; the standstill latch guards a standing car instead
+                # loses mask cells as it goes (measured: 4 of 45 for a frame), and latching here
+                # held the car 2 s while the lead drove off; the standstill latch guards it instead
                 self._lost_close = True
             if self._lost_close and seen:  # released once the lead is seen whole and its base not close
                 geo = self._geometric_gap(out, obs.t_s)
