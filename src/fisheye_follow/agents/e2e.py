@@ -182,13 +182,6 @@ class E2EAgent:
             self._range_rate = 0.0
             return None
         gap = float(hits.min()) - EGO_CAR.front_bumper_x_m
-        if gap >= self.sup.geometric_max_m:
-            # out there a feature row spans metres of road: no rate from it, and the step from there
-            # into the near range is the mask reaching a row lower, not the lead closing (a rate fitted
-            # across that step read -9 m/s and braked at 7 m/s^2 for a lead 8.5 m ahead pulling away)
-            self._ranges.clear()
-            self._range_rate = 0.0
-            return gap
         self._ranges, rate = _windowed_rate(self._ranges, t_s, gap, self.sup.range_rate_window_s)
         if rate is not None:
             self._range_rate = rate
