@@ -111,11 +111,11 @@ def test_a_close_lead_whose_mask_collapses_counts_as_lost_and_is_braked_for_hard
     agent = _agent(tiny_config)
     agent.last_gap_m = 1.5  # last seen close
     for k in range(10):
-        assert not agent._vanishing(60, 0.05 * k)
-    assert not agent._vanishing(30, 0.5)  # half the cells: still the lead
-    assert agent._vanishing(int(60 * sup.lost_cells_fraction) - 2, 0.55)
+        assert not agent._vanishing(60, 0.05 * k, v=1.0)
+    assert not agent._vanishing(30, 0.5, v=1.0)  # half the cells: still the lead
+    assert agent._vanishing(int(60 * sup.lost_cells_fraction) - 2, 0.55, v=1.0)
     agent.last_gap_m = 10.0  # far away, a small mask is just a far lead
-    assert not agent._vanishing(2, 0.6)
+    assert not agent._vanishing(2, 0.6, v=1.0)
 
 
 def test_losing_a_close_lead_stops_the_car_until_the_lead_is_seen_farther_away(tiny_config):

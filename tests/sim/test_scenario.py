@@ -296,7 +296,7 @@ def test_junction_stops_halt_the_lead_at_the_stop_line_then_it_turns():
     assert any(at_line)
     x = lines[at_line.index(True)]
     assert (abs(s_standing - x) < 0.5).sum() * 0.05 >= 1.0  # it stands there at least a second
-    # the turn it stops for comes right after (its curvature starts within 10 m of the stop)
+    # the turn it stops for comes right after (its curvature starts within 12 m of the stop)
     k = np.abs(np.interp(np.arange(x, x + 12.0, 0.5), road.lead_path.s, road.lead_kappa))
     assert k.max() > 0.05
     # the tag is only given when the stop comes within the scenario (the duration is drawn apart)

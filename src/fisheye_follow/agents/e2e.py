@@ -65,7 +65,7 @@ class SupervisorConfig:
     # metres of road and its rate is noise (it braked a car that was 9 m too far behind)
 
 
-STANDING_MPS = 0.3  # below: the car stands (the standstill latch)
+STANDING_MPS = 0.3  # below: the car stands (the standstill latch; no lead can vanish under its bonnet)
 
 
 class E2EAgent:
@@ -141,7 +141,7 @@ class E2EAgent:
         """The plan to follow, None on a fault (the multi-stage agent plans here from the explicit outputs)."""
         return out.waypoints
 
-    def _vanishing(self, cells: int, t_s: float, v: float = STANDING_MPS) -> bool:
+    def _vanishing(self, cells: int, t_s: float, v: float) -> bool:
         """A lead last seen close whose mask collapses (it leaves the image below the bonnet) while
         the car moves (``v`` m/s: a standing car's lead cannot go under its bonnet)."""
         self._cells = [c for c in self._cells if t_s - 1.0 <= c[0] < t_s] + [(t_s, int(cells))]

@@ -652,9 +652,8 @@ def plan_speed_phases(s_grid, v_limit, stops, v0: float, accel, decel) -> list[d
 def _random_profile(rng, road: Road, lead_start: float,
                     junction_rng=None) -> tuple[str, list[dict], float, float, list[float]]:
     """(profile kind, speed phases, initial speed, arc length of its key event, arc lengths of its
-    stops at junctions): limits from each
-    piece's curvature (2 m/s^2 lateral) plus the events of the kind: stops, an emergency stop, a
-    sudden start. With ``junction_rng`` a cruising or stop-and-go lead also stops at the stop line
+    stops at junctions): limits from each piece's curvature (2 m/s^2 lateral) plus the events of
+    the kind: stops, an emergency stop, a sudden start. With ``junction_rng`` a cruising or stop-and-go lead also stops at the stop line
     of an intersection (each with :data:`JUNCTION_STOP_P`) and then turns: these draws come from
     their own generator, so the rest of the scenario is what it was without them."""
     kind = str(rng.choice(["cruise", "stop_and_go", "emergency_stop", "sudden_accel"], p=[0.3, 0.3, 0.2, 0.2]))
@@ -686,11 +685,10 @@ def _random_profile(rng, road: Road, lead_start: float,
         acc[:] = float(rng.uniform(2.0, 3.0))
         if v0 == 0.0:
             stops.append((0, float(rng.uniform(2.0, 6.0))))
-    at = []
+    at = []  # stops at junctions; the other stops within 15 m of one are dropped
     if junction_rng is not None and kind in ("cruise", "stop_and_go"):
         at = _junction_stops(junction_rng, road, s)
-    if at:
-        stops = [st for st in stops if all(abs(s[st[0]] - s[k]) > 15.0 for k, _ in at)] + at
+    stops = [st for st in stops if all(abs(s[st[0]] - s[k]) > 15.0 for k, _ in at)] + at
     stops.sort()
     phases = plan_speed_phases(s, lim, stops, v0, acc, dec)
     if kind == "sudden_accel" and v0 > 0:  # hold the low speed a while before the sudden acceleration
