@@ -76,7 +76,8 @@ def _cmd_generate(args) -> int:
                          first_episode=args.first_episode, gap_offset_std_m=args.gap_offset_std,
                          quiet_gap_m=args.quiet_gap, test_fraction=args.test_fraction,
                          policy_checkpoint=str(args.policy_checkpoint or ""), policy_onnx_dir=str(args.policy_onnx or ""),
-                         stop_window_s=args.stop_window, require_tag=args.require_tag)
+                         stop_window_s=args.stop_window, require_tag=args.require_tag,
+                         start_delay_max_s=args.start_delay)
     if cfg.policy_checkpoint and not Path(cfg.policy_checkpoint).is_file():
         raise FisheyeFollowError(f"--policy-checkpoint {cfg.policy_checkpoint}: no such file")
     from .data.episode_store import link_episodes
@@ -326,6 +327,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--require-tag", default="", metavar="TAG",
                    help="only scenarios with this tag (e.g. junction_stop: the lead stops at an intersection, "
                         "then turns); other draws are skipped")
+    p.add_argument("--start-delay", type=float, default=0.0, metavar="S",
+                   help="late-start DART: when the lead moves off, the standing expert waits up to S seconds "
+                        "(uniform) before it follows; 0: off")
     p.add_argument("--include", type=Path, nargs="+", default=[], metavar="DIR",
                    help="first link every episode of these datasets into --out (symlinks, no copy)")
     p.set_defaults(func=_cmd_generate)

@@ -144,3 +144,36 @@ def test_require_tag_skips_draws_without_it():
     with pytest.raises(EpisodeFailed, match="has the tag 'no_such_tag'"):
         generate_episode(GenerateConfig(frames=10, frames_per_episode=10, image_size=(128, 96), seed=5,
                                         require_tag="no_such_tag"), eid)
+
+
+def test_late_start_holds_only_after_the_lead_moves_off_from_a_shared_standstill():
+    from fisheye_follow.data.generate import _LateStart
+
+    late = _LateStart(3.0, np.random.default_rng(0))
+    assert not late.holding(0.0, ego_v_mps=5.0, lead_v_mps=5.0)  # driving: nothing to delay
+    assert not late.holding(1.0, ego_v_mps=0.0, lead_v_mps=0.0)  # both stand: armed, not holding yet
+    assert late.holding(2.0, ego_v_mps=0.0, lead_v_mps=1.0)  # the lead moves off: the hold starts
+    delay = late.hold_until_s - 2.0
+    assert 0.0 < delay < 3.0
+    assert not late.holding(2.0 + delay + 0.01, ego_v_mps=0.0, lead_v_mps=2.0)  # over: the expert drives
+    late.holding(5.0, ego_v_mps=2.0, lead_v_mps=3.0)
+    assert not late.holding(6.0, ego_v_mps=0.1, lead_v_mps=3.0)  # not re-armed without a shared standstill
+    assert not _LateStart(0.0, np.random.default_rng(0)).holding(1.0, 0.0, 1.0)  # off
+
+
+def test_late_start_dart_lets_the_lead_drive_off_and_keeps_the_clean_labels():
+    base = dict(frames=110, frames_per_episode=110, image_size=(128, 96), seed=5, stop_window_s=3.0,
+                require_tag="junction_stop")
+    eid = 3
+    plain = generate_episode(GenerateConfig(**base), eid)
+    late = generate_episode(GenerateConfig(**base, start_delay_max_s=4.0), eid)
+    assert plain.scenario == late.scenario
+
+    def standing_while_lead_moves(rec):
+        return (rec.ego_speed_mps < 0.3) & (rec.lead_speed_mps > 0.5)
+
+    assert standing_while_lead_moves(plain).sum() <= 5  # the expert moves off within half a second
+    braked = standing_while_lead_moves(late) & (late.command_executed[:, 0] < 0)
+    assert braked.sum() >= 10  # the perturbed car stood at least 1 s longer, brake on,
+    assert np.all(late.command_expert[braked, 0] > 0)  # while the label is the expert's command to go
+    assert late.gap_m.max() > plain.gap_m.max() + 3.0  # so the lead got further away

@@ -18,6 +18,13 @@ and long gaps a learned follower reaches in closed loop, each frame labelled wit
 that recovers the policy's gap. It draws from its own random stream: a dataset without it is
 unchanged.
 
+Late-start DART (``start_delay_max_s`` > 0): when the lead moves off while the ego stands, the
+perturbed car keeps its brake on for a delay drawn from U(0, ``start_delay_max_s``) s before the
+expert's command is executed again. A learned follower starts late (its plan lags the lead by
+about 2 s), and there the lead drives away, often turning, to gaps and bearings the expert never
+leaves it at; these frames show that view, labelled with the expert's catch-up plan. It draws
+from its own random stream, and does nothing with a driving policy (DAgger starts late on its own).
+
 DAgger (``policy_checkpoint`` set): the trained network drives instead of the perturbed expert, the
 expert labels every frame and takes over near trouble (:mod:`.dagger`); no noise is added. The
 episodes are tagged ``dagger`` and rendered at every control step (the network's rate in closed loop).
@@ -71,6 +78,7 @@ class GenerateConfig:
     takeover: TakeoverConfig = TakeoverConfig()  # DAgger: when the expert takes the wheel
     stop_window_s: float = 0.0  # > 0: record from this long before the lead's first stop (0: from the start)
     require_tag: str = ""  # only scenarios with this tag (e.g. junction_stop): other draws are skipped
+    start_delay_max_s: float = 0.0  # late-start DART: stand up to this long after the lead moves off (0: off)
 
     @property
     def episodes(self) -> int:
@@ -110,6 +118,31 @@ class _Perturbation:
         return self.state
 
 
+class _LateStart:
+    """Late-start DART: whether the perturbed car still holds its brake after the lead moved off.
+
+    Armed while the ego stands (below ``STANDING_MPS``) behind a lead at rest; when the lead moves
+    off (above ``LEAD_MOVING_MPS``), a delay U(0, ``max_s``) is drawn and the brake holds that long.
+    Re-armed once the ego drives again."""
+
+    def __init__(self, max_s: float, rng: np.random.Generator):
+        self.max_s, self.rng = max_s, rng
+        self.armed, self.hold_until_s = False, -1.0
+
+    def holding(self, t_s: float, ego_v_mps: float, lead_v_mps: float) -> bool:
+        if self.max_s <= 0:
+            return False
+        if ego_v_mps < STANDING_MPS and lead_v_mps < STANDING_MPS:
+            self.armed = True
+        elif self.armed and ego_v_mps < STANDING_MPS and lead_v_mps > LEAD_MOVING_MPS:
+            self.armed = False
+            self.hold_until_s = t_s + float(self.rng.uniform(0.0, self.max_s))
+        return t_s < self.hold_until_s
+
+
+STANDING_MPS = 0.3  # late-start DART: below this the ego stands, and a lead counts as at rest
+LEAD_MOVING_MPS = 0.5  # and above this the lead has moved off
+LATE_START_BRAKE_MPS2 = -1.0  # the brake the standing car holds meanwhile
 MAX_ATTEMPTS = 4
 MAX_TAG_DRAWS = 64  # with require_tag: draws looked at per episode for one that has the tag
 
@@ -175,6 +208,7 @@ def _drive_and_record(cfg: GenerateConfig, episode_id: int, seed: int) -> Episod
     gap_rng = np.random.default_rng(seed + 7)
     gap_offset, k_gap = 0.0, expert.cfg.gains.k_gap
     a_gap = math.exp(-DT_S / cfg.gap_offset_tau_s)
+    late = _LateStart(cfg.start_delay_max_s, np.random.default_rng(seed + 13))
     obs = sim.reset()
     start = window_start_step(cfg, world)
     warmup = start + int(round(cfg.warmup_s / DT_S))
@@ -203,6 +237,8 @@ def _drive_and_record(cfg: GenerateConfig, episode_id: int, seed: int) -> Episod
                                          ACTUATOR_LIMITS.accel_max_mps2)),
                 steer_rad=float(np.clip(cmd.steer_rad + delta[1], -ACTUATOR_LIMITS.steer_max_rad,
                                         ACTUATOR_LIMITS.steer_max_rad)))
+            if late.holding(sim.t, info.ego.v_mps, info.lead.v_mps) and not expert.last_safety_brake:
+                executed = Command(accel_mps2=min(LATE_START_BRAKE_MPS2, cmd.accel_mps2), steer_rad=cmd.steer_rad)
         if sim.steps >= warmup and sim.steps % cfg.record_every == 0:
             _record(rows, sim, info, expert, obs, cmd, executed)
         sim.rendering = sim.steps + 1 >= start  # the first step of the window sees a frame
