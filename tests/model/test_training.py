@@ -11,7 +11,7 @@ import pytest
 import torch
 
 from fisheye_follow.errors import FisheyeFollowError
-from fisheye_follow.model.open_loop import GAP_BINS_M, gap_bin, open_loop_metrics
+from fisheye_follow.model.open_loop import BEARING_ROWS, GAP_BINS_M, bearing_bin, gap_bin, open_loop_metrics
 from fisheye_follow.model.train import load_checkpoint, train
 from fisheye_follow.model.train_data import ClipTrainingSet, collate_clips
 
@@ -48,6 +48,12 @@ def test_tiny_overfit_reduces_the_loss(tiny_dataset, tiny_config, tmp_path):
     # every sample falls in exactly one gap range
     gaps = [t for t in m if t.startswith("gap ")]
     assert gaps and sum(m[t]["samples"] for t in gaps) == m["all"]["samples"]
+    # mask_missed: a mask that keeps no cell misses every image showing the lead, one keeping all none
+    from dataclasses import replace
+    net.cfg = replace(net.cfg, mask_threshold=1.01)
+    assert open_loop_metrics(net, data, cfg, max_items=2)["all"]["mask_missed"] == 1.0
+    net.cfg = replace(net.cfg, mask_threshold=0.0)
+    assert open_loop_metrics(net, data, cfg, max_items=2)["all"]["mask_missed"] == 0.0
 
 
 def test_gap_ranges_of_the_open_loop_rows():
@@ -56,6 +62,13 @@ def test_gap_ranges_of_the_open_loop_rows():
     assert gap_bin((4.45 + 1.0, 0.0)) == "gap 0-2 m"
     assert gap_bin((0.0, 4.45 + 6.0)) == "gap 5-8 m"
     assert gap_bin((4.45 + 30.0, 0.0)) == f"gap >{GAP_BINS_M[-1]:g} m"
+
+
+def test_bearing_ranges_of_the_open_loop_rows():
+    assert bearing_bin((10.0, 0.5)) is None  # near the axis: no bearing row
+    assert bearing_bin((10.0, -3.0)) == BEARING_ROWS[0]  # 16.7 deg to the right
+    assert bearing_bin((5.0, 5.0)) == BEARING_ROWS[1]  # 45 deg
+    assert bearing_bin((-1.0, 2.0)) == BEARING_ROWS[1]  # behind the axle, beside the car
 
 
 def test_open_loop_command_prints_the_rows_and_writes_json(tiny_dataset, tiny_config, tmp_path, capsys):

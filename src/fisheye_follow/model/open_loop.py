@@ -5,7 +5,12 @@ frame (m, deg), lead speed error (m/s), lead-mask IoU of the binarised predictio
 resolution, and the depth error on lead cells (|expected depth - label|, m); overall, per
 scenario tag, and per range of the gap to the lead (:data:`GAP_BINS_M`, keys ``gap 2-3.5 m``, ...,
 from the labelled lead pose): a learned follower drifts to short gaps the expert rarely drives at,
-and the overall mean hides how the network reads the lead there.
+and the overall mean hides how the network reads the lead there. Rows per bearing of the lead
+(:data:`BEARING_BINS_DEG`: a lead seen off the optical axis, as in a turn) likewise.
+
+``mask_missed``: the share of images that show the lead (some cell is half lead) where the
+binarised mask keeps no cell at all, so nothing is lifted and the lead is lost in closed loop.
+The gap and bearing rows take the mask metrics of the samples' current images.
 """
 
 from __future__ import annotations
@@ -30,6 +35,19 @@ GAP_BINS_M = (0.0, 2.0, 3.5, 5.0, 8.0, 12.0)
 #: Their row names, in order.
 GAP_ROWS = tuple(f"gap {lo:g}-{hi:g} m" for lo, hi in zip(GAP_BINS_M[:-1], GAP_BINS_M[1:])) + (
     f"gap >{GAP_BINS_M[-1]:g} m",)
+
+
+#: Bearings (deg, absolute, of the lead's position in the ego frame) that start a row each; a lead
+#: within the first is near the axis and gets no bearing row.
+BEARING_BINS_DEG = (10.0, 25.0)
+BEARING_ROWS = (f"bearing {BEARING_BINS_DEG[0]:g}-{BEARING_BINS_DEG[1]:g} deg", f"bearing >{BEARING_BINS_DEG[1]:g} deg")
+
+
+def bearing_bin(lead_xy_ego_m) -> str | None:
+    """The bearing row of a lead at ``(x, y)`` (m) in the ego frame, or None near the axis."""
+    x, y = map(float, lead_xy_ego_m)
+    i = bisect.bisect_right(BEARING_BINS_DEG, abs(np.degrees(np.arctan2(y, x))))
+    return None if i == 0 else BEARING_ROWS[i - 1]
 
 
 def gap_bin(lead_xy_ego_m) -> str:
@@ -70,29 +88,39 @@ def open_loop_metrics(net, data: ClipTrainingSet, cfg: Config, device="cpu", max
         label_d = centres[batch["depth_bin"].clamp_min(0)]
         depth_err = [float((expected[i] - label_d[i])[has[i]].abs().mean()) for i in range(len(has)) if has[i].any()]
         sample_clip = np.concatenate([[k] * it["current_idx"].numel() for k, it in enumerate(items)])
-        gap_rows = [gap_bin(xy) for xy in lbl_p[:, :2].cpu().numpy()]
+        lead_xy = lbl_p[:, :2].cpu().numpy()
+        place_rows = [[gap_bin(xy)] + [b for b in [bearing_bin(xy)] if b] for xy in lead_xy]
         image_clip = np.concatenate([[k] * it["images"].shape[0] for k, it in enumerate(items)])
         for key, val in rows.items():
             for j, v in enumerate(val.cpu().numpy()):
-                for tag in ["all", gap_rows[j]] + tags_of[int(items[sample_clip[j]]["episode"])]:
+                for tag in ["all", *place_rows[j]] + tags_of[int(items[sample_clip[j]]["episode"])]:
                     per_tag[tag][key].append(float(v))
+        shown = gt.flatten(1).any(1)
+        missed = shown & ~pred.flatten(1).any(1)
+        image_rows = defaultdict(list)  # image -> the gap / bearing rows of the sample it is current in
+        for j, i in enumerate(batch["current_idx"].cpu().numpy()):
+            image_rows[int(i)] += place_rows[j]
         for j in range(len(union)):
-            if union[j] > 0:
-                for tag in ["all"] + tags_of[int(items[image_clip[j]]["episode"])]:
+            groups = ["all", *image_rows.get(j, [])] + tags_of[int(items[image_clip[j]]["episode"])]
+            for tag in groups:
+                if union[j] > 0:
                     per_tag[tag]["mask_iou"].append(float(inter[j] / union[j]))
+                if shown[j]:
+                    per_tag[tag]["mask_missed"].append(float(missed[j]))
         for v in depth_err:
             per_tag["all"]["lead_depth_m"].append(v)
     return {tag: {k: float(np.mean(v)) for k, v in vals.items()} | {"samples": len(vals.get("pose_xy_m", []))}
             for tag, vals in per_tag.items()}
 
 
-TABLE_KEYS = ("ade_m", "fde_m", "pose_xy_m", "pose_yaw_deg", "speed_mps", "mask_iou")
+TABLE_KEYS = ("ade_m", "fde_m", "pose_xy_m", "pose_yaw_deg", "speed_mps", "mask_iou", "mask_missed")
 
 
 def format_open_loop_table(metrics: dict) -> str:
-    """Markdown: one row per group of :func:`open_loop_metrics` (all, the gap ranges, the tags)."""
-    tags = sorted(t for t in metrics if t != "all" and t not in GAP_ROWS)
-    groups = [t for t in ("all", *GAP_ROWS, *tags) if t in metrics]
+    """Markdown: one row per group of :func:`open_loop_metrics` (all, the gap ranges, the bearing
+    ranges, the tags)."""
+    tags = sorted(t for t in metrics if t != "all" and t not in GAP_ROWS and t not in BEARING_ROWS)
+    groups = [t for t in ("all", *GAP_ROWS, *BEARING_ROWS, *tags) if t in metrics]
     lines = ["| samples of | " + " | ".join(TABLE_KEYS) + " | samples |", "|---" * (len(TABLE_KEYS) + 2) + "|"]
     for tag in groups:
         row = metrics[tag]
