@@ -11,7 +11,8 @@ import pytest
 import torch
 
 from fisheye_follow.errors import FisheyeFollowError
-from fisheye_follow.model.open_loop import BEARING_ROWS, GAP_BINS_M, bearing_bin, gap_bin, open_loop_metrics
+from fisheye_follow.model.open_loop import (BEARING_ROWS, GAP_BINS_M, bearing_bin, gap_bin, mask_failures,
+                                            open_loop_metrics)
 from fisheye_follow.model.train import load_checkpoint, train
 from fisheye_follow.model.train_data import ClipTrainingSet, collate_clips
 
@@ -53,7 +54,8 @@ def test_tiny_overfit_reduces_the_loss(tiny_dataset, tiny_config, tmp_path):
     net.cfg = replace(net.cfg, mask_threshold=1.01)
     assert open_loop_metrics(net, data, cfg, max_items=2)["all"]["mask_missed"] == 1.0
     net.cfg = replace(net.cfg, mask_threshold=0.0)
-    assert open_loop_metrics(net, data, cfg, max_items=2)["all"]["mask_missed"] == 0.0
+    kept_all = open_loop_metrics(net, data, cfg, max_items=2)["all"]
+    assert kept_all["mask_missed"] == 0.0 and kept_all["mask_elsewhere"] == 0.0
 
 
 def test_gap_ranges_of_the_open_loop_rows():
@@ -62,6 +64,19 @@ def test_gap_ranges_of_the_open_loop_rows():
     assert gap_bin((4.45 + 1.0, 0.0)) == "gap 0-2 m"
     assert gap_bin((0.0, 4.45 + 6.0)) == "gap 5-8 m"
     assert gap_bin((4.45 + 30.0, 0.0)) == f"gap >{GAP_BINS_M[-1]:g} m"
+
+
+def test_mask_failures_tell_a_missed_lead_from_one_lifted_elsewhere():
+    lead = torch.zeros(4, 3, 5, dtype=torch.bool)
+    lead[:3, 1, 1] = True  # images 0-2 show the lead at one cell; image 3 does not
+    keep = torch.zeros_like(lead)
+    keep[0, 1, 1] = keep[0, 2, 4] = True  # on the lead (and a stray cell): neither failure
+    keep[2, 0, 4] = True  # only elsewhere
+    keep[3, 0, 0] = True  # no lead in view: not counted
+    shown, missed, elsewhere = mask_failures(keep, lead)
+    assert shown.tolist() == [True, True, True, False]
+    assert missed.tolist() == [False, True, False, False]
+    assert elsewhere.tolist() == [False, False, True, False]
 
 
 def test_bearing_ranges_of_the_open_loop_rows():

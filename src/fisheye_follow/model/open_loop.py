@@ -10,6 +10,8 @@ and the overall mean hides how the network reads the lead there. Rows per bearin
 
 ``mask_missed``: the share of images that show the lead (some cell is half lead) where the
 binarised mask keeps no cell at all, so nothing is lifted and the lead is lost in closed loop.
+``mask_elsewhere``: the share of those images where the mask keeps cells, none of them on the
+lead: something else (a road marking, another car) is lifted as the lead.
 The gap and bearing rows take the mask metrics of the samples' current images.
 """
 
@@ -48,6 +50,16 @@ def bearing_bin(lead_xy_ego_m) -> str | None:
     x, y = map(float, lead_xy_ego_m)
     i = bisect.bisect_right(BEARING_BINS_DEG, abs(np.degrees(np.arctan2(y, x))))
     return None if i == 0 else BEARING_ROWS[i - 1]
+
+
+def mask_failures(keep: torch.Tensor, lead: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Per image, from the kept cells and the lead cells (both ``(B, Hf, Wf)`` bool): whether the
+    lead is in view, whether the mask then keeps nothing (missed), and whether it keeps cells but
+    none on the lead (elsewhere); three ``(B,)`` bool tensors."""
+    shown = lead.flatten(1).any(1)
+    kept = keep.flatten(1).any(1)
+    on_lead = (keep & lead).flatten(1).any(1)
+    return shown, shown & ~kept, shown & kept & ~on_lead
 
 
 def gap_bin(lead_xy_ego_m) -> str:
@@ -95,8 +107,7 @@ def open_loop_metrics(net, data: ClipTrainingSet, cfg: Config, device="cpu", max
             for j, v in enumerate(val.cpu().numpy()):
                 for tag in ["all", *place_rows[j]] + tags_of[int(items[sample_clip[j]]["episode"])]:
                     per_tag[tag][key].append(float(v))
-        shown = gt.flatten(1).any(1)
-        missed = shown & ~pred.flatten(1).any(1)
+        shown, missed, elsewhere = mask_failures(pred, gt)
         image_rows = defaultdict(list)  # image -> the gap / bearing rows of the sample it is current in
         for j, i in enumerate(batch["current_idx"].cpu().numpy()):
             image_rows[int(i)] += place_rows[j]
@@ -107,13 +118,14 @@ def open_loop_metrics(net, data: ClipTrainingSet, cfg: Config, device="cpu", max
                     per_tag[tag]["mask_iou"].append(float(inter[j] / union[j]))
                 if shown[j]:
                     per_tag[tag]["mask_missed"].append(float(missed[j]))
+                    per_tag[tag]["mask_elsewhere"].append(float(elsewhere[j]))
         for v in depth_err:
             per_tag["all"]["lead_depth_m"].append(v)
     return {tag: {k: float(np.mean(v)) for k, v in vals.items()} | {"samples": len(vals.get("pose_xy_m", []))}
             for tag, vals in per_tag.items()}
 
 
-TABLE_KEYS = ("ade_m", "fde_m", "pose_xy_m", "pose_yaw_deg", "speed_mps", "mask_iou", "mask_missed")
+TABLE_KEYS = ("ade_m", "fde_m", "pose_xy_m", "pose_yaw_deg", "speed_mps", "mask_iou", "mask_missed", "mask_elsewhere")
 
 
 def format_open_loop_table(metrics: dict) -> str:
