@@ -7,6 +7,7 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 
@@ -50,7 +51,6 @@ def test_tiny_overfit_reduces_the_loss(tiny_dataset, tiny_config, tmp_path):
     gaps = [t for t in m if t.startswith("gap ")]
     assert gaps and sum(m[t]["samples"] for t in gaps) == m["all"]["samples"]
     # mask_missed: a mask that keeps no cell misses every image showing the lead, one keeping all none
-    from dataclasses import replace
     net.cfg = replace(net.cfg, mask_threshold=1.01)
     assert open_loop_metrics(net, data, cfg, max_items=2)["all"]["mask_missed"] == 1.0
     net.cfg = replace(net.cfg, mask_threshold=0.0)
@@ -187,3 +187,15 @@ def test_released_weights_are_fp16_and_load_back_within_rounding(tiny_dataset, t
             assert torch.allclose(v, b.state_dict()[k], rtol=1e-3, atol=1e-4), k
     assert out.stat().st_size < src.stat().st_size / 2
     assert main(["release", "--checkpoint", str(tmp_path / "missing.pt"), "--out", str(out)]) == 2
+
+
+def test_lead_fraction_is_the_lead_share_of_each_feature_cell():
+    from fisheye_follow.model.train_data import lead_fraction
+
+    instance = np.zeros((8, 8), np.uint16)
+    instance[:4, :4] = 1  # the lead fills the top-left cell
+    instance[4:6, 4:8] = 1  # and half of the bottom-right one
+    instance[0, 4:8] = 7  # another instance is not the lead
+    frac = lead_fraction(instance, (2, 2))
+    assert frac.dtype == np.float32 and frac.shape == (2, 2)
+    np.testing.assert_allclose(frac, [[1.0, 0.0], [0.0, 0.5]])

@@ -23,6 +23,7 @@ import torch
 from torch.utils.data import Dataset
 
 from ..data.episode_store import EpisodeReader, list_episodes, read_episode_meta
+from ..data.schema import LEAD_INSTANCE_ID
 from ..errors import FisheyeFollowError
 from ..sampling import make_sampler, sample_episode
 from ..sim.odometry import relative_pose, transform_points
@@ -39,6 +40,13 @@ class _EpisodeIndex:
     history: list[tuple[int, ...]]  # per frame: N history frame ids, oldest first
     velocity_partner: list[int]
     vectors: dict[str, np.ndarray]
+
+
+def lead_fraction(instance: np.ndarray, feature_size: tuple[int, int]) -> np.ndarray:
+    """Full-resolution instance ids ``(H, W)`` -> the share of each feature cell that is lead
+    ``(Hf, Wf)`` float32 (area average; ``feature_size`` is ``(Wf, Hf)``): the mask head's target."""
+    lead = (instance == LEAD_INSTANCE_ID).astype(np.float32)
+    return cv2.resize(lead, tuple(feature_size), interpolation=cv2.INTER_AREA).astype(np.float32)
 
 
 def _noisy_lead_xy_odom(vec: dict, noise_m: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
@@ -102,9 +110,7 @@ class ClipTrainingSet(Dataset):
         vv = np.clip(np.round(v).astype(int), 0, H - 1)
         d = depth_m[vv[:, None], uu[None, :]]
         d = np.where((d > 0) & np.isfinite(d), d, np.nan)
-        lead = (instance == 1).astype(np.float32)
-        frac = cv2.resize(lead, (wf, hf), interpolation=cv2.INTER_AREA)
-        return d.astype(np.float32), frac.astype(np.float32)
+        return d.astype(np.float32), lead_fraction(instance, (wf, hf))
 
     def __getitem__(self, idx: int) -> dict:
         e, k0 = self.items[idx]
