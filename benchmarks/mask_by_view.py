@@ -57,6 +57,10 @@ def frame_rows(net, path, every: int) -> list[dict]:
     return rows
 
 
+def _mean(vals) -> float:
+    return float(np.mean(vals)) if vals else float("nan")
+
+
 def summary(rows: list[dict]) -> list[dict]:
     out = []
     for far in (False, True):
@@ -65,16 +69,14 @@ def summary(rows: list[dict]) -> list[dict]:
                    and (abs(r["bearing_deg"]) >= BEARING_SPLIT_DEG) == off_axis]
             if not sel:
                 continue
-            def mean(vals):
-                return float(np.mean(vals)) if vals else float("nan")
             out.append({
                 "group": f"gap {'>=' if far else '<'} {GAP_SPLIT_M:g} m, bearing {'>=' if off_axis else '<'} "
                          f"{BEARING_SPLIT_DEG:g} deg", "frames": len(sel),
-                "missed_pct": 100 * mean([r["missed"] for r in sel]),
-                "elsewhere_pct": 100 * mean([r["elsewhere"] for r in sel]),
-                "recall": mean([r["both"] / r["lead_cells"] for r in sel if r["lead_cells"]]),
-                "precision": mean([r["both"] / r["kept_cells"] for r in sel if r["kept_cells"]]),
-                "iou": mean([r["both"] / (r["lead_cells"] + r["kept_cells"] - r["both"]) for r in sel
+                "missed_pct": 100 * _mean([r["missed"] for r in sel]),
+                "elsewhere_pct": 100 * _mean([r["elsewhere"] for r in sel]),
+                "recall": _mean([r["both"] / r["lead_cells"] for r in sel if r["lead_cells"]]),
+                "precision": _mean([r["both"] / r["kept_cells"] for r in sel if r["kept_cells"]]),
+                "iou": _mean([r["both"] / (r["lead_cells"] + r["kept_cells"] - r["both"]) for r in sel
                              if r["lead_cells"] + r["kept_cells"]])})
     return out
 

@@ -10,6 +10,10 @@ from dataclasses import dataclass
 #: Control and camera period in seconds (20 Hz).
 DT_S: float = 0.05
 
+#: Below this speed a car counts as standing (m/s): the e2e supervisor's standstill rules and the
+#: late-start perturbation of data generation.
+STANDING_MPS: float = 0.3
+
 
 @dataclass(frozen=True)
 class CarSize:

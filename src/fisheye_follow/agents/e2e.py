@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..control.waypoint_follower import WaypointFollower
-from ..protocol import ACTUATOR_LIMITS, EGO_CAR, straight_gap_m
+from ..protocol import ACTUATOR_LIMITS, EGO_CAR, STANDING_MPS, straight_gap_m
 from ..runtime.engine import EngineOutput, StreamingEngine
 from ..sim.vehicle_dynamics import Command
 from .base import Observation
@@ -63,9 +63,6 @@ class SupervisorConfig:
     lead_clearance_m: float = 0.2  # height of a car's lowest visible edge (bumper, sills) above the road
     geometric_max_m: float = 8.0  # the geometric range is used up to here: farther, a feature row spans
     # metres of road and its rate is noise (it braked a car that was 9 m too far behind)
-
-
-STANDING_MPS = 0.3  # below: the car stands (the standstill latch; no lead can vanish under its bonnet)
 
 
 class E2EAgent:

@@ -45,7 +45,7 @@ from ..agents.expert import ExpertAgent
 from ..camera.calib_file import format_calib_results
 from ..camera.default import DEFAULT_IMAGE_SIZE
 from ..errors import FisheyeFollowError
-from ..protocol import ACTUATOR_LIMITS, DT_S
+from ..protocol import ACTUATOR_LIMITS, DT_S, STANDING_MPS
 from ..sim.odometry import relative_pose
 from ..sim.renderer import LEAD_INSTANCE_ID
 from ..sim.scenario import build_world, random_scenario
@@ -118,6 +118,10 @@ class _Perturbation:
         return self.state
 
 
+LEAD_MOVING_MPS = 0.5  # late-start DART: above this a lead at rest has moved off
+LATE_START_BRAKE_MPS2 = -1.0  # the brake the standing car holds meanwhile
+
+
 class _LateStart:
     """Late-start DART: whether the perturbed car still holds its brake after the lead moved off.
 
@@ -140,9 +144,6 @@ class _LateStart:
         return t_s < self.hold_until_s
 
 
-STANDING_MPS = 0.3  # late-start DART: below this the ego stands, and a lead counts as at rest
-LEAD_MOVING_MPS = 0.5  # and above this the lead has moved off
-LATE_START_BRAKE_MPS2 = -1.0  # the brake the standing car holds meanwhile
 MAX_ATTEMPTS = 4
 MAX_TAG_DRAWS = 64  # with require_tag: draws looked at per episode for one that has the tag
 
