@@ -194,7 +194,8 @@ def test_a_gap_estimate_that_jumps_away_is_capped_and_a_car_standing_close_waits
         cmd = agent._guard(go, no_base, v=0.0, t_s=0.05 * k)
     assert cmd.accel_mps2 < 0
     # the lead moves off: its base shows on the road beyond the standstill gap, and the car may go
-    off = next(r for r in rows[::-1] if gap_of(r) > sup.standstill_gap_m + 1.0)
+    off = next(r for r in rows[::-1] if gap_of(r) > sup.standstill_gap_m + 0.5)
+    assert gap_of(off) < sup.standstill_far_gap_m
     # a fragment of three cells up there is no lead whose base shows (measured: a lead 1.6 m ahead
     # kept 4-12 cells far up its body): the car keeps standing
     for k in range(5):
@@ -234,6 +235,44 @@ def test_the_standstill_latch_does_not_set_again_before_the_car_has_moved(tiny_c
     for k in range(5):
         cmd = agent._guard(go, _out(agent, near, lead_x=5.0, lead_v=0.0), v=0.0, t_s=2.05 + 0.05 * k)
     assert agent._standing_close and cmd.accel_mps2 < 0
+
+
+def test_a_car_standing_close_goes_once_every_estimate_puts_a_small_lead_far_ahead(tiny_config):
+    """A false close reading (measured: a shadow lifted as the lead, 0.06 m) latched the car at a
+    standstill; the lead drove on, its mask shrank to a few cells far up the image, and with only the
+    base test the car stood for good while the network read 12.7 m. A big mask with no base on the
+    road (a lead hiding its base under the bonnet) keeps it standing: the test above."""
+    agent = _agent(tiny_config)
+    sup = agent.sup
+    col = agent._ground_x[:, agent._ground_x.shape[1] // 2]
+    rows = np.flatnonzero(np.isfinite(col))
+    near, far = rows[-1], rows[0]
+    assert col[far] - 3.6 > sup.standstill_far_gap_m
+    go = Command(accel_mps2=1.0, steer_rad=0.0)
+    for k in range(5):
+        agent._guard(go, _out(agent, near, lead_x=5.0, lead_v=0.0), v=0.0, t_s=0.05 * k)
+    assert agent._standing_close
+    small = _out(agent, far, lead_x=12.7, lead_v=3.0, cells=3)
+    start = agent.last_gap_m
+    t, released = 0.3, None
+    while t < 20.0 and released is None:
+        cmd = agent._guard(go, small, v=0.0, t_s=t)
+        if not agent._standing_close:
+            released = t
+            assert cmd.accel_mps2 == 1.0
+        else:
+            assert cmd.accel_mps2 < 0 and agent.last_gap_m < sup.standstill_far_gap_m
+        t += 0.05
+    # it waits until the capped estimate has grown to the far gap, then lets the plan drive
+    assert released is not None
+    assert released >= 0.2 + (sup.standstill_far_gap_m - start) / sup.gap_growth_mps - 0.1
+    # the network alone reading far is not enough while the geometric range still reads close
+    held = _agent(tiny_config)
+    for k in range(5):
+        held._guard(go, _out(held, near, lead_x=5.0, lead_v=0.0), v=0.0, t_s=0.05 * k)
+    for k in range(6, 400):
+        cmd = held._guard(go, _out(held, near, lead_x=12.7, lead_v=3.0, cells=3), v=0.0, t_s=0.05 * k)
+    assert held._standing_close and cmd.accel_mps2 < 0
 
 
 def test_stray_mask_cells_do_not_set_the_geometric_range(tiny_config):

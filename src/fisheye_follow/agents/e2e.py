@@ -56,6 +56,10 @@ class SupervisorConfig:
     # network's estimates of what is left of it read metres too far)
     release_cells_fraction: float = 0.008  # the two latches open only on a mask of at least this share of
     # the feature cells (20 of the default 40 x 64; a lead 3-6 m ahead keeps 30-70)
+    standstill_far_gap_m: float = 7.0  # ... or, the standstill latch, once every gap estimate (the capped
+    # one too) puts a lead whose mask is smaller than that this far: a lead too far for a whole mask
+    # (dusk, night, or one that drove on while a false close reading held the car) is no lead
+    # hiding its base under the bonnet, which keeps a whole mask
     standstill_memory_s: float = 3.0  # the gap estimates kept for the cap below
     gap_growth_mps: float = 1.0  # the gap may grow at most this fast: an estimate that jumps farther is capped
     lost_cells_fraction: float = 0.25  # a close lead whose mask shrinks below this share of its
@@ -82,6 +86,8 @@ class E2EAgent:
         self.follower = WaypointFollower()
         self.sup = supervisor
         self._ground_x = _mask_ground_range(self.engine.cfg, supervisor.lead_clearance_m)
+        w, h = self.engine.cfg.image_size
+        self._n_cells = (w // self.engine.cfg.feature_stride) * (h // self.engine.cfg.feature_stride)
         self.reset()
 
     def reset(self) -> None:
@@ -151,7 +157,7 @@ class E2EAgent:
         """Enough of a lead kept to trust its lowest cells as its base: a lead right in front leaves
         fragments of a few cells (measured: 4-12 of 2,560), whose lowest row meets the road metres
         beyond the real bumper and released a car standing 1.6 m behind a stopped lead."""
-        return out.keep is not None and out.mask_cells >= self.sup.release_cells_fraction * out.keep.size
+        return out.mask_cells >= self.sup.release_cells_fraction * self._n_cells
 
     def _slow_down(self, v: float, decel_mps2: float | None = None) -> Command:
         a = -(decel_mps2 or self.sup.lost_decel_mps2) if v > 0.05 else -1.0
@@ -223,11 +229,17 @@ class E2EAgent:
             self._standstill_armed = True
         if self._standstill_armed and v < STANDING_MPS and gap < self.sup.standstill_gap_m:
             self._standing_close = True
-        if self._standing_close and geo is not None and geo >= self.sup.standstill_gap_m and self._whole(out):
-            # the lead's base is on the road beyond: it has moved off. The capped gap still reads
-            # close for a second or two while the lead pulls away, and the car has not moved yet: a
-            # latch that set again then held the car for good once a lead at dusk or night was too
-            # far for a whole mask (measured: stopped at the route's first stop, all weather variants)
+        based = geo is not None and geo >= self.sup.standstill_gap_m and self._whole(out)
+        far = (gap >= self.sup.standstill_far_gap_m and (geo is None or geo >= self.sup.standstill_far_gap_m)
+               and not self._whole(out))
+        if self._standing_close and (based or far):
+            # the lead's base is on the road beyond, or a lead too small for a whole mask is far
+            # ahead: it has moved off (a shadow lifted as the lead once read 0.06 m and, with only the
+            # first test, held the car for good while the network saw the lead 12.7 m ahead). The
+            # capped gap still reads close for a second or two while the lead pulls away, and the car
+            # has not moved yet: a latch that set again then held the car for good once a lead at dusk
+            # or night was too far for a whole mask (measured: stopped at the route's first stop, all
+            # weather variants)
             self._standing_close = False
             self._standstill_armed = False
         if self._standing_close:
