@@ -68,7 +68,7 @@ def main():
         def run():
             net.zero_grad(set_to_none=True)
             with torch.autocast("cpu", dtype=dtype or torch.float32, enabled=dtype is not None):
-                y = net.backbone((x - net.mean) / net.std)
+                y = net.features(x)
             y.float().sum().backward()
         return run
 

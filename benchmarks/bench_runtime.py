@@ -175,12 +175,11 @@ def main():
                "engine, PyTorch bf16 autocast": StreamingEngine(net, amp_dtype=torch.bfloat16),
                "engine, onnxruntime fp32": StreamingEngine(OrtBackend(tmp.name, threads=threads))}
     naive = NaivePipeline(net)
-    norm = lambda x: (x - net.mean) / net.std  # noqa: E731
 
     def backbone(dtype):
         def run(img, t, pose):
             with torch.no_grad(), torch.autocast("cpu", dtype=dtype or torch.float32, enabled=dtype is not None):
-                net.backbone(norm(image_tensor(img)))
+                net.features(image_tensor(img))
         return run
 
     def engine_step(eng):

@@ -40,8 +40,7 @@ def frame_rows(net, path, every: int) -> list[dict]:
         fr = r.frames(idx, images=("rgb", "instance_id"))
     imgs = np.stack([cv2.resize(x, (w, h), interpolation=cv2.INTER_AREA) for x in fr["rgb"]])
     x = torch.from_numpy(imgs).permute(0, 3, 1, 2).float() / 255.0
-    prob = torch.sigmoid(net.mask_head(net.backbone((x - net.mean) / net.std))[:, 0])
-    keep = (prob >= net.cfg.mask_threshold) & net.cell_valid[None]
+    keep = net.mask_keep(net.mask_head(net.features(x))[:, 0])
     frac = torch.from_numpy(np.stack([lead_fraction(m, (w // s, h // s)) for m in fr["instance_id"]]))
     lead = (frac >= 0.5) & net.cell_valid[None]
     _, missed, elsewhere = mask_failures(keep, lead)

@@ -145,6 +145,17 @@ class FollowNet(nn.Module):
                 nn.init.zeros_(self.ego_motion_in[-1].bias)
 
     # ------------------------------------------------------------------ per frame
+    def features(self, images: torch.Tensor) -> torch.Tensor:
+        """Images ``(B, 3, H, W)`` in [0, 1] -> fused backbone features ``(B, C, Hf, Wf)`` (ImageNet-normalised input)."""
+        return self.backbone((images - self.mean) / self.std)
+
+    def mask_keep(self, mask_logits: torch.Tensor) -> torch.Tensor:
+        """Mask logits ``(B, Hf, Wf)`` -> the cells to lift ``(B, Hf, Wf)`` bool: the lead mask binarised at
+        ``mask_threshold`` (no gradient through it) inside the lens; every lens cell without the mask."""
+        if not self.cfg.use_mask:
+            return self.cell_valid[None].expand(mask_logits.shape[0], -1, -1)
+        return (torch.sigmoid(mask_logits.detach()) >= self.cfg.mask_threshold) & self.cell_valid[None]
+
     def encode_frame(self, images: torch.Tensor, gt_mask: torch.Tensor | None = None,
                      use_gt: torch.Tensor | None = None) -> dict:
         """Images ``(B, 3, H, W)`` in [0, 1] -> BEV ``(B, C', NX, NY)`` plus the per-cell heads.
@@ -154,18 +165,13 @@ class FollowNet(nn.Module):
         prediction. Returns ``bev``, ``depth_logits (B, D, Hf, Wf)``, ``mask_logits (B, Hf, Wf)`` and
         ``keep (B, Hf, Wf)`` (the binarised mask actually used).
         """
-        x = (images - self.mean) / self.std
-        feats = self.backbone(x)
+        feats = self.features(images)
         depth_logits = self.depth_head(feats)
         mask_logits = self.mask_head(feats)[:, 0]
-        if not self.cfg.use_mask:
-            keep = self.cell_valid[None].expand(feats.shape[0], -1, -1)
-        else:
-            keep = torch.sigmoid(mask_logits.detach()) >= self.cfg.mask_threshold
-            if gt_mask is not None:
-                gt = gt_mask >= 0.5
-                keep = gt if use_gt is None else torch.where(use_gt[:, None, None], gt, keep)
-            keep = keep & self.cell_valid[None]
+        keep = self.mask_keep(mask_logits)
+        if self.cfg.use_mask and gt_mask is not None:
+            gt = (gt_mask >= 0.5) & self.cell_valid[None]
+            keep = gt if use_gt is None else torch.where(use_gt[:, None, None], gt, keep)
         masked = feats * keep[:, None].to(feats.dtype)  # S_hat (.) F, the hard mask carries no gradient
         depth_prob = depth_logits.float().softmax(1)
         bev = self.bev_reduce(masked_voxel_pool(masked.float(), depth_prob, keep, self.frustum_index, self.grid))

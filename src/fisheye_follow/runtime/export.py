@@ -129,14 +129,10 @@ class FrameEncoder(nn.Module):
 
     def forward(self, image: torch.Tensor):
         net = self.net
-        x = (image - net.mean) / net.std
-        feats = net.backbone(x)
+        feats = net.features(image)
         depth_logits = net.depth_head(feats)
         mask_logits = net.mask_head(feats)[:, 0]
-        if net.cfg.use_mask:
-            keep = (torch.sigmoid(mask_logits) >= net.cfg.mask_threshold) & net.cell_valid[None]
-        else:
-            keep = net.cell_valid[None].expand(feats.shape[0], -1, -1)
+        keep = net.mask_keep(mask_logits)
         masked = feats * keep[:, None].to(feats.dtype)
         depth_prob = depth_logits.softmax(1)
         if self.reduce_first:  # per-point weights and a bias-free 1x1 conv commute: pool fewer channels
