@@ -9,7 +9,8 @@ min_headway_s * v``) without opening, and slows the car to a stop when the lead 
 mask cells, or the engine reports a fault) for longer than ``lost_after_s`` — at once and hard
 when the lead was last seen close. A car stopped close behind the lead, or one that lost a close
 lead, waits until a whole lead (``release_cells_fraction`` of the mask cells) shows its base on
-the road far enough ahead.
+the road far enough ahead (the standing car also when every estimate puts a lead with less than a
+whole mask ``standstill_far_gap_m`` ahead).
 
 The gap is the smaller of two estimates: the network's lead pose, and a camera-geometry range —
 the ray of every lifted mask cell meets the flat road at some distance, and the nearest of those
@@ -56,10 +57,9 @@ class SupervisorConfig:
     # network's estimates of what is left of it read metres too far)
     release_cells_fraction: float = 0.008  # the two latches open only on a mask of at least this share of
     # the feature cells (20 of the default 40 x 64; a lead 3-6 m ahead keeps 30-70)
-    standstill_far_gap_m: float = 7.0  # ... or, the standstill latch, once every gap estimate (the capped
-    # one too) puts a lead whose mask is smaller than that this far: a lead too far for a whole mask
-    # (dusk, night, or one that drove on while a false close reading held the car) is no lead
-    # hiding its base under the bonnet, which keeps a whole mask
+    standstill_far_gap_m: float = 7.0  # the standstill latch also opens once every gap estimate (the
+    # capped one too) puts a lead with less than a whole mask this far ahead (a lead right in front,
+    # its base hidden under the bonnet, keeps a whole mask)
     standstill_memory_s: float = 3.0  # the gap estimates kept for the cap below
     gap_growth_mps: float = 1.0  # the gap may grow at most this fast: an estimate that jumps farther is capped
     lost_cells_fraction: float = 0.25  # a close lead whose mask shrinks below this share of its
@@ -233,13 +233,12 @@ class E2EAgent:
         far = (gap >= self.sup.standstill_far_gap_m and (geo is None or geo >= self.sup.standstill_far_gap_m)
                and not self._whole(out))
         if self._standing_close and (based or far):
-            # the lead's base is on the road beyond, or a lead too small for a whole mask is far
-            # ahead: it has moved off (a shadow lifted as the lead once read 0.06 m and, with only the
-            # first test, held the car for good while the network saw the lead 12.7 m ahead). The
-            # capped gap still reads close for a second or two while the lead pulls away, and the car
-            # has not moved yet: a latch that set again then held the car for good once a lead at dusk
-            # or night was too far for a whole mask (measured: stopped at the route's first stop, all
-            # weather variants)
+            # the lead has moved off: its base is on the road beyond, or a lead too small for a whole
+            # mask is far ahead (a shadow lifted as the lead read 0.06 m, and with the first test
+            # alone the car stood for good while the network read 12.7 m). The capped gap still
+            # reads close for a second or two while the lead pulls away and the car has not moved: a
+            # latch that set again then held the car for good once a lead at dusk or night was too
+            # far for a whole mask (measured: stopped at the route's first stop, all weather variants)
             self._standing_close = False
             self._standstill_armed = False
         if self._standing_close:
