@@ -5,11 +5,10 @@
 
 Only the backbone and the mask head run (no lifting, fusion or planning), on every ``--every``-th
 frame of the chosen episodes. Per frame: the binarised mask (threshold ``tau``, lens cells only)
-against the cells that are at least half lead. Four groups of the frames with the lead in view,
-by the labelled gap (9 m) and the lead's bearing in the ego frame (10 deg): missed (nothing kept),
-elsewhere (cells kept, none on the lead: something else is lifted as the lead), then the mean
-recall, precision and IoU of the cells. A fifth group, the frames whose lead covers no cell by 5 %
-(it has driven out of view, or is hidden): the share with cells kept, and their mean number.
+against the cells that are at least half lead; frames whose lead covers no cell by 5 % are left
+out. Four groups, by the labelled gap (9 m) and the lead's bearing in the ego frame (10 deg):
+missed (nothing kept), elsewhere (cells kept, none on the lead: something else is lifted as the
+lead), then the mean recall, precision and IoU of the cells.
 """
 
 from __future__ import annotations
@@ -47,9 +46,10 @@ def frame_rows(net, path, every: int) -> list[dict]:
     _, missed, elsewhere = mask_failures(keep, lead)
     rows = []
     for i, k in enumerate(idx):
+        if not (frac[i] > 0.05).any():
+            continue
         x_m, y_m, _ = map(float, vec["lead_pose_ego"][k])
-        rows.append({"episode": episode_id_of(path), "frame": k, "in_view": bool((frac[i] > 0.05).any()),
-                     "gap_m": float(vec["gap_m"][k]),
+        rows.append({"episode": episode_id_of(path), "frame": k, "gap_m": float(vec["gap_m"][k]),
                      "bearing_deg": math.degrees(math.atan2(y_m, x_m)), "lead_cells": int(lead[i].sum()),
                      "kept_cells": int(keep[i].sum()), "both": int((keep[i] & lead[i]).sum()),
                      "missed": bool(missed[i]), "elsewhere": bool(elsewhere[i])})
@@ -62,8 +62,6 @@ def _mean(vals) -> float:
 
 def summary(rows: list[dict]) -> list[dict]:
     out = []
-    gone = [r for r in rows if not r["in_view"]]
-    rows = [r for r in rows if r["in_view"]]
     for far in (False, True):
         for off_axis in (False, True):
             sel = [r for r in rows if (r["gap_m"] >= GAP_SPLIT_M) == far
@@ -79,10 +77,6 @@ def summary(rows: list[dict]) -> list[dict]:
                 "precision": _mean([r["both"] / r["kept_cells"] for r in sel if r["kept_cells"]]),
                 "iou": _mean([r["both"] / (r["lead_cells"] + r["kept_cells"] - r["both"]) for r in sel
                              if r["lead_cells"] + r["kept_cells"]])})
-    if gone:
-        out.append({"group": "lead out of view", "frames": len(gone),
-                    "lifted_pct": 100 * _mean([r["kept_cells"] > 0 for r in gone]),
-                    "kept_cells": _mean([r["kept_cells"] for r in gone])})
     return out
 
 
@@ -104,16 +98,11 @@ def main():
     if args.out:
         with open(args.out, "w") as f:
             json.dump(rows, f)
-    n_in = sum(r["in_view"] for r in rows)
-    print(f"{args.checkpoint}: {len(paths)} episodes, {n_in} frames with the lead in view, {len(rows) - n_in} without")
+    print(f"{args.checkpoint}: {len(paths)} episodes, {len(rows)} frames with the lead in view")
     print("| group | frames | missed % | elsewhere % | recall | precision | IoU |\n|---|---|---|---|---|---|---|")
     for g in summary(rows):
-        if "lifted_pct" in g:
-            print(f"| {g['group']}: frames with cells kept, mean cells kept | {g['frames']} | "
-                  f"{g['lifted_pct']:.1f} % | {g['kept_cells']:.1f} | | | |")
-        else:
-            print(f"| {g['group']} | {g['frames']} | {g['missed_pct']:.1f} | {g['elsewhere_pct']:.1f} | "
-                  f"{g['recall']:.2f} | {g['precision']:.2f} | {g['iou']:.2f} |")
+        print(f"| {g['group']} | {g['frames']} | {g['missed_pct']:.1f} | {g['elsewhere_pct']:.1f} | "
+              f"{g['recall']:.2f} | {g['precision']:.2f} | {g['iou']:.2f} |")
 
 
 if __name__ == "__main__":
