@@ -33,7 +33,7 @@ BEARING_SPLIT_DEG = 10.0
 @torch.no_grad()
 def frame_rows(net, path, every: int) -> list[dict]:
     w, h = net.cfg.image_size
-    s = net.cfg.feature_stride
+    hf, wf = net.feature_size
     with EpisodeReader(path) as r:
         vec = r.vectors()
         idx = list(range(0, len(vec["t_s"]), every))
@@ -41,7 +41,7 @@ def frame_rows(net, path, every: int) -> list[dict]:
     imgs = np.stack([cv2.resize(x, (w, h), interpolation=cv2.INTER_AREA) for x in fr["rgb"]])
     x = torch.from_numpy(imgs).permute(0, 3, 1, 2).float() / 255.0
     keep = net.mask_keep(net.mask_head(net.features(x))[:, 0])
-    frac = torch.from_numpy(np.stack([lead_fraction(m, (w // s, h // s)) for m in fr["instance_id"]]))
+    frac = torch.from_numpy(np.stack([lead_fraction(m, (wf, hf)) for m in fr["instance_id"]]))
     lead = (frac >= 0.5) & net.cell_valid[None]
     _, missed, elsewhere = mask_failures(keep, lead)
     rows = []

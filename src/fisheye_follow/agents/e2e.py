@@ -86,8 +86,8 @@ class E2EAgent:
         self.follower = WaypointFollower()
         self.sup = supervisor
         self._ground_x = _mask_ground_range(self.engine.cfg, supervisor.lead_clearance_m)
-        w, h = self.engine.cfg.image_size
-        self._n_cells = (w // self.engine.cfg.feature_stride) * (h // self.engine.cfg.feature_stride)
+        hf, wf = self.engine.cfg.feature_size
+        self._n_cells = hf * wf
         self.reset()
 
     def reset(self) -> None:

@@ -41,6 +41,12 @@ class ModelConfig:
     perception_only: bool = False  # the multi-stage baseline's first stage: no planning head
     planner_ego_motion: bool = False  # the planner also sees the odometry speed and yaw rate
 
+    @property
+    def feature_size(self) -> tuple[int, int]:
+        """(Hf, Wf) of the fused feature map."""
+        w, h = self.image_size
+        return h // self.feature_stride, w // self.feature_stride
+
 
 @dataclass(frozen=True)
 class TrainConfig:

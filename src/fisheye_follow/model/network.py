@@ -263,8 +263,7 @@ class FollowNet(nn.Module):
     @property
     def feature_size(self) -> tuple[int, int]:
         """(Hf, Wf) of the feature map."""
-        w, h = self.cfg.image_size
-        return h // self.cfg.feature_stride, w // self.cfg.feature_stride
+        return self.cfg.feature_size
 
 
 def count_parameters(model: nn.Module) -> int:
