@@ -3,7 +3,7 @@
 import numpy as np
 import torch
 
-from fisheye_follow.agents.e2e import E2EAgent, SupervisorConfig, _mask_ground_points
+from fisheye_follow.agents.e2e import E2EAgent, SupervisorConfig, _mask_ground_range
 from fisheye_follow.camera import default_rig
 from fisheye_follow.model.network import FollowNet
 from fisheye_follow.runtime.engine import EngineOutput
@@ -12,12 +12,12 @@ from fisheye_follow.sim.vehicle_dynamics import Command
 
 def test_ground_range_grows_towards_the_horizon_and_is_nan_above_it(tiny_config):
     cfg = tiny_config().model
-    x, y = _mask_ground_points(cfg)
+    x = _mask_ground_range(cfg)
     col = x[:, x.shape[1] // 2]
     below = col[np.isfinite(col)]
     assert np.isnan(col[0]) and below.size > 3
     assert np.all(np.diff(below) < 0)  # lower rows meet the road nearer
-    raised = _mask_ground_points(cfg, clearance_m=0.2)[0][:, x.shape[1] // 2]
+    raised = _mask_ground_range(cfg, clearance_m=0.2)[:, x.shape[1] // 2]
     assert np.all(raised[np.isfinite(col)] < below)  # the plane under the bumper is met sooner
 
 
@@ -53,12 +53,12 @@ def test_geometric_range_overrules_a_network_that_sees_the_lead_too_far(tiny_con
 def test_closing_fast_on_the_geometric_range_brakes_before_the_gap_limit(tiny_config):
     agent = _agent(tiny_config)
     col = agent._ground_x[:, agent._ground_x.shape[1] // 2]
-    rows = np.flatnonzero(np.isfinite(col) & (col - 3.6 > 2.5) & (col - 3.6 < SupervisorConfig().geometric_max_m))
+    rows = np.flatnonzero(np.isfinite(col) & (col - 3.6 > 2.5) & (col - 3.6 < 12.0))
     cruise = Command(accel_mps2=0.0, steer_rad=0.0)
-    assert len(rows) >= 2
-    # the lead's image moves down a row every 0.3 s: the range shrinks by metres per second while
+    assert len(rows) >= 3
+    # the lead's image moves down a row every 0.25 s: the range shrinks by metres per second while
     # the network still reports the lead at 15 m and as fast as the ego
-    seq = [r for r in rows for _ in range(6)]
+    seq = [r for r in rows for _ in range(5)]
     cmds = [agent._guard(cruise, _out(agent, r, lead_x=15.0, lead_v=4.0), v=4.0, t_s=0.05 * i)
             for i, r in enumerate(seq)]
     assert agent._range_rate < -2.0
@@ -66,59 +66,25 @@ def test_closing_fast_on_the_geometric_range_brakes_before_the_gap_limit(tiny_co
     assert agent.last_gap_m > SupervisorConfig().min_gap_m  # the time-to-collision, not the gap, fired
 
 
-def _rows_by_range(agent):
-    """Feature rows of the middle column that meet the road ahead, farthest first, and their ranges
-    (m past the bumper)."""
-    col = agent._ground_x[:, agent._ground_x.shape[1] // 2] - 3.6
-    rows = np.flatnonzero(np.isfinite(col))
-    return rows, col[rows]
-
-
-def test_a_range_beyond_the_geometric_limit_gives_no_closing_rate(tiny_config):
-    """A row beyond ``geometric_max_m`` spans metres of road: a lead read there, then a row nearer,
-    is not a lead closing at metres per second (readings of 10-17 m and one of 6 m braked a car at
-    7 m/s^2 while the lead drove away)."""
+def test_the_closing_speed_is_at_most_the_ego_speed(tiny_config):
+    """The geometric range shrinking by a row in 0.3 s reads as metres per second; a car driving 1 m/s
+    closes at most 1 m/s on a lead that does not reverse, and brakes gently instead of hard (a rate of
+    -5 to -20 m/s fitted over far, coarse rows braked a car at 7 m/s^2 that the lead pulled away from)."""
     sup = SupervisorConfig()
     cruise = Command(accel_mps2=0.5, steer_rad=0.0)
-    rows, ranges = _rows_by_range(_agent(tiny_config))
-    far, near = rows[0], rows[np.flatnonzero(ranges < sup.geometric_max_m)[0]]
-    assert ranges[0] >= sup.geometric_max_m and sup.headway_gap_m + sup.min_headway_s * 4.0 < ranges[rows == near][0]
-    for flicker in (False, True):
+
+    def last_cmd(v):
         agent = _agent(tiny_config)
-        seq = [far] * 12 + [near] * 4 if not flicker else [far, far, near] * 6
-        cmds = [agent._guard(cruise, _out(agent, r, lead_x=12.0, lead_v=4.0), v=4.0, t_s=0.05 * i)
-                for i, r in enumerate(seq)]
-        assert agent._range_rate == 0.0
-        assert all(c.accel_mps2 == 0.5 for c in cmds), [c.accel_mps2 for c in cmds]
+        col = agent._ground_x[:, agent._ground_x.shape[1] // 2] - 3.6
+        rows = np.flatnonzero(np.isfinite(col) & (col > 2.5) & (col < sup.geometric_max_m))
+        assert len(rows) >= 2
+        for i, r in enumerate([r for r in rows for _ in range(6)]):
+            cmd = agent._guard(cruise, _out(agent, r, lead_x=8.0, lead_v=v), v=v, t_s=0.05 * i)
+        assert agent._range_rate < -3.0
+        return cmd.accel_mps2
 
-
-def test_the_closing_speed_is_at_most_the_ego_speed(tiny_config):
-    """The geometric range shrinking by a row in 0.3 s reads as 5 m/s; a car driving 1 m/s closes at
-    most 1 m/s on a lead that does not reverse, and brakes gently instead of hard."""
-    agent = _agent(tiny_config)
-    rows, ranges = _rows_by_range(agent)
-    near = rows[(ranges > 2.5) & (ranges < agent.sup.geometric_max_m)]
-    assert len(near) >= 2
-    cruise = Command(accel_mps2=0.5, steer_rad=0.0)
-    cmds = [agent._guard(cruise, _out(agent, r, lead_x=8.0, lead_v=1.0), v=1.0, t_s=0.05 * i)
-            for i, r in enumerate([r for r in near for _ in range(6)])]
-    assert agent._range_rate < -3.0
-    assert -1.0 < cmds[-1].accel_mps2 < 0.5
-
-
-def test_the_geometric_gap_is_a_straight_line_distance(tiny_config):
-    """A lead's base seen off to the side is as far as the straight line to it, like the network's
-    gap, not its forward distance alone."""
-    agent = _agent(tiny_config)
-    row = _rows_by_range(agent)[0][2]
-    keep = np.zeros(agent._ground_x.shape, bool)
-    ahead = np.where(agent._ground_x[row] > 5.0, np.abs(agent._ground_y[row]), np.nan)
-    col = int(np.nanargmax(ahead))  # the cell of that row farthest to the side, ahead of the car
-    keep[row, col] = True
-    x, y = agent._ground_x[row, col], agent._ground_y[row, col]
-    assert abs(y) > 1.0 and x > 3.6
-    out = EngineOutput(np.zeros((10, 2)), np.array([12.0, 0.0, 0.0]), 4.0, 1, keep=keep)
-    assert agent._geometric_gap(out, 0.0) == np.hypot(x, y) - 3.6 > x - 3.6 + 0.1
+    assert -1.0 < last_cmd(1.0) < 0.5
+    assert last_cmd(4.0) < -1.0  # as fast as the range shrinks: braked hard
 
 
 def test_a_gap_below_the_headway_floor_is_braked_back_unless_it_opens(tiny_config):

@@ -15,11 +15,11 @@ whole mask ``standstill_far_gap_m`` ahead).
 The gap is the smaller of two estimates: the network's lead pose, and a camera-geometry range —
 the ray of every lifted mask cell meets the flat road at some distance, and the nearest of those
 is under the lead's lowest edge (corrected for that edge's height, ``lead_clearance_m``), taken
-from the mask's largest connected blob and only where the road is met ahead of the bumper; a
-straight-line distance, like the network's gap. The closing speed is the largest of the ego speed
-minus the network's lead speed, the shrink rate of the network's gap and that of the geometric
-range (lines fitted over the last ``range_rate_window_s``; the geometric range and its rate only
-within ``geometric_max_m``), and at most the ego's speed (a lead does not reverse). The
+from the mask's largest connected blob and only where the road is met ahead of the bumper. The
+closing speed is the largest of the ego speed minus the network's lead speed, the shrink rate of
+the network's gap and that of the geometric range (lines fitted over the last
+``range_rate_window_s``; the geometric range only within ``geometric_max_m``), and at most the
+ego's speed (a lead does not reverse onto it). The
 network's metric estimates degrade when the lead comes closer than the training data ever had
 it (measured: a stopped lead at 3.9 m read as 5.4 m and 3 m/s); the geometric range does not.
 """
@@ -86,7 +86,7 @@ class E2EAgent:
                                      "with --no-supervisor")
         self.follower = WaypointFollower()
         self.sup = supervisor
-        self._ground_x, self._ground_y = _mask_ground_points(self.engine.cfg, supervisor.lead_clearance_m)
+        self._ground_x = _mask_ground_range(self.engine.cfg, supervisor.lead_clearance_m)
         hf, wf = self.engine.cfg.feature_size
         self._n_cells = hf * wf
         self.reset()
@@ -177,25 +177,15 @@ class E2EAgent:
     def _measure_geometric_gap(self, out: EngineOutput, t_s: float) -> float | None:
         if out.keep is None or self._ground_x is None or out.keep.shape != self._ground_x.shape:
             return None
-        blob = _largest_blob(out.keep)
-        x, y = self._ground_x[blob], self._ground_y[blob]
+        hits = self._ground_x[_largest_blob(out.keep)]
         # a lead's base cannot be behind the ego's own bumper (a far-side cell of the 216-degree lens
         # meets the road behind the car: one such stray cell read as a gap of -24 m and stopped the car)
-        ahead = np.isfinite(x) & (x > EGO_CAR.front_bumper_x_m)
-        if not ahead.any():
+        hits = hits[np.isfinite(hits) & (hits > EGO_CAR.front_bumper_x_m)]
+        if hits.size == 0:
             self._ranges.clear()
             self._range_rate = 0.0
             return None
-        # the straight-line distance, as the network's gap (``straight_gap_m``): the forward one read a
-        # lead turning off 3 m to the side 2.5-3 m short and braked the car
-        gap = float(np.hypot(x[ahead], y[ahead]).min()) - EGO_CAR.front_bumper_x_m
-        if gap >= self.sup.geometric_max_m:
-            # too far to range by: no rate either (far rows span metres: readings of 10-17 m in the fit
-            # window with a 6 m one read as -5 to -20 m/s and braked the car at 7 m/s^2, three times
-            # on one route)
-            self._ranges.clear()
-            self._range_rate = 0.0
-            return gap
+        gap = float(hits.min()) - EGO_CAR.front_bumper_x_m
         self._ranges, rate = _windowed_rate(self._ranges, t_s, gap, self.sup.range_rate_window_s)
         if rate is not None:
             self._range_rate = rate
@@ -309,9 +299,9 @@ def _largest_blob(keep: np.ndarray) -> np.ndarray:
     return labels == (int(np.argmax(sizes)) + 1)
 
 
-def _mask_ground_points(cfg, clearance_m: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-    """Where each feature cell's ray meets the plane ``clearance_m`` above the road: ``x, y`` (m, ego
-    frame), each ``(Hf, Wf)``; NaN for rays at or above the horizon, or outside the lens."""
+def _mask_ground_range(cfg, clearance_m: float = 0.0) -> np.ndarray | None:
+    """``(Hf, Wf)`` forward distance (m, ego frame) at which each feature cell's ray meets the plane
+    ``clearance_m`` above the road (NaN for rays at or above the horizon, or outside the lens)."""
     from ..camera.default import default_rig
 
     w, h = cfg.image_size
@@ -322,8 +312,6 @@ def _mask_ground_points(cfg, clearance_m: float = 0.0) -> tuple[np.ndarray, np.n
     with np.errstate(invalid="ignore", divide="ignore"):
         t = -(cam[2] - clearance_m) / rays[..., 2]
     x = cam[0] + t * rays[..., 0]
-    y = cam[1] + t * rays[..., 1]
-    off = ~np.asarray(valid, bool) | ~(rays[..., 2] < -1e-3)
-    x[off] = np.nan
-    y[off] = np.nan
-    return x, y
+    x[~np.asarray(valid, bool) | ~(rays[..., 2] < -1e-3)] = np.nan
+    return x
+
