@@ -1,9 +1,10 @@
 """The e2e agent's safety supervisor: the camera-geometry range and when it brakes."""
 
 import numpy as np
+import pytest
 import torch
 
-from fisheye_follow.agents.e2e import E2EAgent, SupervisorConfig, _mask_ground_range
+from fisheye_follow.agents.e2e import E2EAgent, SupervisorConfig, mask_ground_range
 from fisheye_follow.camera import default_rig
 from fisheye_follow.model.network import FollowNet
 from fisheye_follow.runtime.engine import EngineOutput
@@ -12,12 +13,12 @@ from fisheye_follow.sim.vehicle_dynamics import Command
 
 def test_ground_range_grows_towards_the_horizon_and_is_nan_above_it(tiny_config):
     cfg = tiny_config().model
-    x = _mask_ground_range(cfg)
+    x = mask_ground_range(cfg)
     col = x[:, x.shape[1] // 2]
     below = col[np.isfinite(col)]
     assert np.isnan(col[0]) and below.size > 3
     assert np.all(np.diff(below) < 0)  # lower rows meet the road nearer
-    raised = _mask_ground_range(cfg, clearance_m=0.2)[:, x.shape[1] // 2]
+    raised = mask_ground_range(cfg, clearance_m=0.2)[:, x.shape[1] // 2]
     assert np.all(raised[np.isfinite(col)] < below)  # the plane under the bumper is met sooner
 
 
@@ -320,3 +321,39 @@ def test_stray_mask_cells_do_not_set_the_geometric_range(tiny_config):
     got = agent._geometric_gap(EngineOutput(np.zeros((10, 2)), np.array([9.0, 0, 0]), 4.0, int(stray.sum()),
                                             keep=stray), 0.05)
     assert got == clean
+
+
+def test_the_finer_range_puts_a_lower_edge_between_two_feature_rows(tiny_config):
+    """With ``range_substride`` the range comes from the mask logits upsampled: a lead whose logits
+    are high on one row and a little below the threshold on the row under it has its lowest edge
+    between the two rows, nearer than the row it was kept on, farther than the row under it."""
+    torch.manual_seed(0)
+    agent = E2EAgent(FollowNet(tiny_config().model, default_rig()), supervisor=SupervisorConfig(range_substride=2))
+    col = agent._ground_x[:, agent._ground_x.shape[1] // 2]
+    row = np.flatnonzero(np.isfinite(col) & (col - 3.6 > 3.0))[-1]  # the nearest row at least 3 m out
+    out = _out(agent, row, cells=3)
+    logits = np.full(out.keep.shape, -4.0, np.float32)
+    logits[out.keep] = 4.0
+    mid = out.keep.shape[1] // 2
+    logits[row + 1, mid - 1:mid + 2] = -0.5  # just below the threshold (logit 0)
+    coarse = agent._geometric_gap(out, 0.0)
+    fine = agent._geometric_gap(EngineOutput(out.waypoints, out.lead_pose, 4.0, 3, keep=out.keep,
+                                             mask_logits=logits), 0.05)
+    assert coarse == pytest.approx(col[row] - 3.6, abs=0.05)
+    assert col[row + 1] - 3.6 < fine < coarse - 0.1
+    assert agent._ground_x_fine.shape == (2 * out.keep.shape[0], 2 * out.keep.shape[1])
+
+
+def test_the_upsampled_mask_of_a_single_cell_is_its_own_pixels_and_stays_near_the_kept_cells():
+    from fisheye_follow.agents.e2e import upsampled_mask
+
+    keep = np.zeros((4, 5), bool)
+    keep[1, 2] = True
+    logits = np.where(keep, 3.0, -3.0).astype(np.float32)
+    fine = upsampled_mask(logits, keep, (8, 10), 0.5)
+    want = np.zeros((8, 10), bool)
+    want[2:4, 4:6] = True
+    assert np.array_equal(fine, want)
+    # high logits far from every kept cell (outside the lens, say) are not part of the mask
+    logits[3, 0] = 3.0
+    assert np.array_equal(upsampled_mask(logits, keep, (8, 10), 0.5), want)

@@ -122,6 +122,8 @@ def test_engine_on_onnxruntime_plans_like_pytorch(net, exported):
         np.testing.assert_allclose(b.waypoints, a.waypoints, atol=1e-4)
         np.testing.assert_allclose(b.lead_pose, a.lead_pose, atol=1e-4)
         assert abs(b.lead_speed_mps - a.lead_speed_mps) < 1e-4
+        assert a.mask_logits.shape == b.mask_logits.shape == a.keep.shape  # the supervisor's finer range
+        np.testing.assert_allclose(b.mask_logits, a.mask_logits, atol=1e-4)
         n_hist_frames.add(len(set(a.history_ids)))
     assert max(n_hist_frames) > 1  # real histories were fused, not only the current frame
     assert eng_o.cache_bytes == eng_t.cache_bytes

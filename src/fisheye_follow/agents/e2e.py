@@ -68,6 +68,8 @@ class SupervisorConfig:
     lead_clearance_m: float = 0.2  # height of a car's lowest visible edge (bumper, sills) above the road
     geometric_max_m: float = 8.0  # the geometric range is used up to here: farther, a feature row spans
     # metres of road and its rate is noise (it braked a car that was 9 m too far behind)
+    range_substride: int = 0  # >0: range on the mask logits bilinearly upsampled to cells of this many
+    # pixels (the rows of the feature stride are 1.8 m apart at 4-6 m); 0: on the feature cells
 
 
 class E2EAgent:
@@ -86,7 +88,10 @@ class E2EAgent:
                                      "with --no-supervisor")
         self.follower = WaypointFollower()
         self.sup = supervisor
-        self._ground_x = _mask_ground_range(self.engine.cfg, supervisor.lead_clearance_m)
+        self._ground_x = mask_ground_range(self.engine.cfg, supervisor.lead_clearance_m)
+        sub = supervisor.range_substride
+        self._ground_x_fine = (mask_ground_range(self.engine.cfg, supervisor.lead_clearance_m, stride=sub)
+                               if sub else None)
         hf, wf = self.engine.cfg.feature_size
         self._n_cells = hf * wf
         self.reset()
@@ -177,15 +182,15 @@ class E2EAgent:
     def _measure_geometric_gap(self, out: EngineOutput, t_s: float) -> float | None:
         if out.keep is None or self._ground_x is None or out.keep.shape != self._ground_x.shape:
             return None
-        hits = self._ground_x[_largest_blob(out.keep)]
-        # a lead's base cannot be behind the ego's own bumper (a far-side cell of the 216-degree lens
-        # meets the road behind the car: one such stray cell read as a gap of -24 m and stopped the car)
-        hits = hits[np.isfinite(hits) & (hits > EGO_CAR.front_bumper_x_m)]
-        if hits.size == 0:
+        if self._ground_x_fine is not None and out.mask_logits is not None:
+            fine = upsampled_mask(out.mask_logits, out.keep, self._ground_x_fine.shape, self.engine.cfg.mask_threshold)
+            gap = mask_ground_gap(fine, self._ground_x_fine)
+        else:
+            gap = mask_ground_gap(out.keep, self._ground_x)
+        if gap is None:
             self._ranges.clear()
             self._range_rate = 0.0
             return None
-        gap = float(hits.min()) - EGO_CAR.front_bumper_x_m
         self._ranges, rate = _windowed_rate(self._ranges, t_s, gap, self.sup.range_rate_window_s)
         if rate is not None:
             self._range_rate = rate
@@ -287,6 +292,33 @@ def load_e2e_agent(checkpoint, name: str = "e2e", device="cpu", supervisor: bool
     return E2EAgent(net, name=name, device=device, amp_dtype=amp, supervisor=sup)
 
 
+def mask_ground_gap(keep: np.ndarray, ground_x: np.ndarray) -> float | None:
+    """The geometric gap (m, bumper to the lead's base, forward) of a mask ``keep`` ``(H, W)`` bool,
+    given the forward distance at which each of its cells' rays meets the road, ``ground_x``
+    (:func:`mask_ground_range`): the nearest such point of the mask's largest blob, ahead of the
+    bumper; None when it has none."""
+    hits = ground_x[_largest_blob(keep)]
+    # a lead's base cannot be behind the ego's own bumper (a far-side cell of the 216-degree lens
+    # meets the road behind the car: one such stray cell read as a gap of -24 m and stopped the car)
+    hits = hits[np.isfinite(hits) & (hits > EGO_CAR.front_bumper_x_m)]
+    return float(hits.min()) - EGO_CAR.front_bumper_x_m if hits.size else None
+
+
+def upsampled_mask(mask_logits: np.ndarray, keep: np.ndarray, size_hw: tuple[int, int],
+                   threshold: float) -> np.ndarray:
+    """``(H, W)`` bool: the mask logits ``(Hf, Wf)`` bilinearly upsampled to ``size_hw`` (a whole
+    multiple) and binarised at the probability ``threshold``, within one cell of the kept cells
+    ``keep`` ``(Hf, Wf)`` (which leaves out cells outside the lens)."""
+    import cv2
+    from scipy import ndimage
+
+    (h, w), (hf, wf) = size_hw, keep.shape
+    up = cv2.resize(np.asarray(mask_logits, np.float32), (w, h), interpolation=cv2.INTER_LINEAR)
+    near = ndimage.binary_dilation(keep, structure=np.ones((3, 3), bool))
+    near = np.repeat(np.repeat(near, h // hf, axis=0), w // wf, axis=1)
+    return (up >= np.log(threshold / (1.0 - threshold))) & near
+
+
 def _largest_blob(keep: np.ndarray) -> np.ndarray:
     """``(Hf, Wf)`` bool: the largest 8-connected group of kept cells (the lead; a mask also keeps
     stray cells elsewhere in the image, which must not set the geometric range)."""
@@ -299,14 +331,15 @@ def _largest_blob(keep: np.ndarray) -> np.ndarray:
     return labels == (int(np.argmax(sizes)) + 1)
 
 
-def _mask_ground_range(cfg, clearance_m: float = 0.0) -> np.ndarray | None:
-    """``(Hf, Wf)`` forward distance (m, ego frame) at which each feature cell's ray meets the plane
+def mask_ground_range(cfg, clearance_m: float = 0.0, stride: int | None = None) -> np.ndarray | None:
+    """``(H / stride, W / stride)`` forward distance (m, ego frame) at which the ray of each cell of
+    the network's image (``stride`` pixels; the feature stride by default) meets the plane
     ``clearance_m`` above the road (NaN for rays at or above the horizon, or outside the lens)."""
     from ..camera.default import default_rig
 
     w, h = cfg.image_size
     rig = default_rig().resized(w, h)
-    rays, valid = rig.pixel_grid_rays_vehicle(cfg.feature_stride)
+    rays, valid = rig.pixel_grid_rays_vehicle(stride or cfg.feature_stride)
     rays = np.asarray(rays, np.float64)
     cam = rig.mount.position_vehicle_m
     with np.errstate(invalid="ignore", divide="ignore"):

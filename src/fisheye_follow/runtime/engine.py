@@ -46,6 +46,7 @@ class EngineOutput:
     faults: list[str] = field(default_factory=list)
     keep: np.ndarray | None = None  # (Hf, Wf) bool, the binarised mask, for pictures
     bev: np.ndarray | None = None  # (NX, NY) channel-summed |BEV|, for pictures
+    mask_logits: np.ndarray | None = None  # (Hf, Wf) float32, the mask head's logits (``keep`` binarises them)
 
 
 @dataclass
@@ -85,7 +86,7 @@ class TorchBackend:
 
 class StreamingEngine:
     """``net``: a :class:`FollowNet` (run on PyTorch) or a backend object with ``cfg``, ``device``,
-    ``encode(image) -> {bev, keep}`` and ``fuse_and_plan(...) -> {poses, speed[, waypoints]}``
+    ``encode(image) -> {bev, mask_logits, keep}`` and ``fuse_and_plan(...) -> {poses, speed[, waypoints]}``
     (:class:`TorchBackend`, or :class:`~fisheye_follow.runtime.export.OrtBackend` for onnxruntime)."""
 
     def __init__(self, net, device: str | torch.device = "cpu", amp_dtype=None,
@@ -169,13 +170,14 @@ class StreamingEngine:
         wps = out["waypoints"][0].float().cpu().numpy() if "waypoints" in out else None
         speed = float(out["speed"][0])
         keep = enc["keep"][0].cpu().numpy()
+        logits = enc["mask_logits"][0].float().cpu().numpy()
         if not (np.isfinite(pose).all() and (wps is None or np.isfinite(wps).all()) and math.isfinite(speed)):
             return EngineOutput(None, None, None, int(keep.sum()), ids, faults + ["network output not finite"], keep)
         self.lead_xy_odom = transform_points(odom, pose[None, :2])[0]
         self.lead_distance = float(np.hypot(pose[0], pose[1]))
         self._evict(ids, vel_id)
         return EngineOutput(wps, pose, speed, int(keep.sum()), ids, faults, keep,
-                            bev.abs().sum(0).cpu().numpy())
+                            bev.abs().sum(0).cpu().numpy(), logits)
 
     # ------------------------------------------------------------------ the cache
     def _store(self, fid: int, bev: torch.Tensor, odom) -> None:
