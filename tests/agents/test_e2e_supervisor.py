@@ -67,27 +67,6 @@ def test_closing_fast_on_the_geometric_range_brakes_before_the_gap_limit(tiny_co
     assert agent.last_gap_m > SupervisorConfig().min_gap_m  # the time-to-collision, not the gap, fired
 
 
-def test_the_closing_speed_is_at_most_the_ego_speed(tiny_config):
-    """The geometric range shrinking by a row in 0.3 s reads as metres per second; a car driving 1 m/s
-    closes at most 1 m/s on a lead that does not reverse, and brakes gently instead of hard (a rate of
-    -5 to -20 m/s fitted over far, coarse rows braked a car at 7 m/s^2 that the lead pulled away from)."""
-    sup = SupervisorConfig()
-    cruise = Command(accel_mps2=0.5, steer_rad=0.0)
-
-    def last_cmd(v):
-        agent = _agent(tiny_config)
-        col = agent._ground_x[:, agent._ground_x.shape[1] // 2] - 3.6
-        rows = np.flatnonzero(np.isfinite(col) & (col > 2.5) & (col < sup.geometric_max_m))
-        assert len(rows) >= 2
-        for i, r in enumerate([r for r in rows for _ in range(6)]):
-            cmd = agent._guard(cruise, _out(agent, r, lead_x=8.0, lead_v=v), v=v, t_s=0.05 * i)
-        assert agent._range_rate < -3.0
-        return cmd.accel_mps2
-
-    assert -1.0 < last_cmd(1.0) < 0.5
-    assert last_cmd(4.0) < -1.0  # as fast as the range shrinks: braked hard
-
-
 def test_a_gap_below_the_headway_floor_is_braked_back_unless_it_opens(tiny_config):
     sup = SupervisorConfig()
     agent = _agent(tiny_config)

@@ -18,8 +18,7 @@ is under the lead's lowest edge (corrected for that edge's height, ``lead_cleara
 from the mask's largest connected blob and only where the road is met ahead of the bumper. The
 closing speed is the largest of the ego speed minus the network's lead speed, the shrink rate of
 the network's gap and that of the geometric range (lines fitted over the last
-``range_rate_window_s``; the geometric range only within ``geometric_max_m``), and at most the
-ego's speed (a lead does not reverse onto it). The
+``range_rate_window_s``; the geometric range only within ``geometric_max_m``). The
 network's metric estimates degrade when the lead comes closer than the training data ever had
 it (measured: a stopped lead at 3.9 m read as 5.4 m and 3 m/s); the geometric range does not.
 """
@@ -210,7 +209,6 @@ class E2EAgent:
         if geo is not None and geo < self.sup.geometric_max_m:
             gap = min(gap, geo)
             closing = max(closing, -self._range_rate)
-        closing = min(closing, v)  # a lead does not reverse onto the ego: it closes at most at the ego's speed
         # an estimate that jumps away faster than a gap can open is capped (the mask's lowest row
         # moves, a close lead's base disappears): the gap is at most the recent ones plus the growth
         self._gaps = [g for g in self._gaps if t_s - self.sup.standstill_memory_s <= g[0] < t_s]
