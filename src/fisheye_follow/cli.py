@@ -172,7 +172,20 @@ def _onnx_dir(args, agent: str):
     return d
 
 
+def _supervisor(args):
+    """The e2e agents' supervisor: ``--supervisor-config FILE`` over the defaults, off with ``--no-supervisor``."""
+    import dataclasses
+
+    from .agents.e2e import SupervisorConfig, load_supervisor_config
+
+    if args.supervisor_config is not None and args.no_supervisor:
+        raise FisheyeFollowError("--supervisor-config and --no-supervisor contradict each other: pick one")
+    sup = load_supervisor_config(args.supervisor_config) if args.supervisor_config is not None else SupervisorConfig()
+    return dataclasses.replace(sup, enabled=not args.no_supervisor)
+
+
 def _cmd_evaluate(args) -> int:
+    from .agents.e2e import supervisor_changes
     from .eval.benchmark import SUITES, evaluate, make_agent
 
     if args.suite not in SUITES:
@@ -180,10 +193,13 @@ def _cmd_evaluate(args) -> int:
     scenarios = args.scenarios or SUITES[args.suite]
     _set_threads(args)
     onnx_dir = _onnx_dir(args, args.agent)
-    make_agent(args.agent, args.checkpoint, not args.no_supervisor, args.backend, onnx_dir)  # fail early on a bad agent
+    sup = _supervisor(args)
+    make_agent(args.agent, args.checkpoint, sup, args.backend, onnx_dir)  # fail early on a bad agent
     identity = {"agent": args.agent, "checkpoint": str(args.checkpoint) if args.checkpoint else "shipped",
                 "supervisor": not args.no_supervisor, "backend": args.backend}
-    result = evaluate(lambda: make_agent(args.agent, args.checkpoint, not args.no_supervisor, args.backend, onnx_dir),
+    if sup.enabled and supervisor_changes(sup):  # runs with the default supervisor keep their old identity
+        identity["supervisor_config"] = supervisor_changes(sup)
+    result = evaluate(lambda: make_agent(args.agent, args.checkpoint, sup, args.backend, onnx_dir),
                       scenarios, args.seeds, args.out, video_s=args.video_s, identity=identity, resume=args.resume)
     print((Path(args.out) / "tables.md").read_text())
     print(f"results: {Path(args.out) / 'results.json'}")
@@ -366,6 +382,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seeds", type=int, default=3)
     p.add_argument("--out", type=Path, required=True)
     p.add_argument("--no-supervisor", action="store_true", help="e2e agents without the safety supervisor")
+    p.add_argument("--supervisor-config", type=Path, default=None, metavar="FILE",
+                   help="YAML of SupervisorConfig fields that replace the defaults (configs/supervisor/)")
     p.add_argument("--video-s", type=float, default=20.0, help="seconds of video per scenario (seed 0); 0: none")
     p.add_argument("--resume", action="store_true",
                    help="skip the episodes already in --out/runs for the same agent, checkpoint and options")

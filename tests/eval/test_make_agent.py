@@ -48,3 +48,57 @@ def test_evaluate_takes_the_no_mask_network_only_without_the_supervisor(tmp_path
     assert "--no-supervisor" in capsys.readouterr().err
     assert main(args + ["--no-supervisor"]) == 2  # past the agent check: fails on the scenario name
     assert "unknown scenario 'nope'" in capsys.readouterr().err
+
+
+def test_a_supervisor_config_file_sets_the_e2e_supervisor_and_the_run_identity(monkeypatch, tmp_path, capsys):
+    import fisheye_follow.eval.benchmark as bench
+    from fisheye_follow.cli import main
+
+    ckpt = _checkpoint(tmp_path)
+    cfg = tmp_path / "sup.yaml"
+    cfg.write_text("headway_gap_m: 4\nrange_substride: 2\n")
+    seen = {}
+
+    def fake_evaluate(make, scenarios, seeds, out, **kw):
+        seen.update(sup=make().sup, identity=kw["identity"])
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "tables.md").write_text("| t |\n")
+        return {"runs": [{"collision": None}]}
+
+    monkeypatch.setattr(bench, "evaluate", fake_evaluate)
+    base = ["evaluate", "--agent", "e2e", "--checkpoint", str(ckpt), "--out", str(tmp_path / "e")]
+    assert main(base + ["--supervisor-config", str(cfg)]) == 0
+    assert seen["sup"].enabled and seen["sup"].headway_gap_m == 4.0 and seen["sup"].range_substride == 2
+    assert seen["sup"].min_gap_m == 2.0  # the rest keeps its defaults
+    assert seen["identity"]["supervisor_config"] == {"headway_gap_m": 4.0, "range_substride": 2}
+    assert main(base) == 0
+    assert "supervisor_config" not in seen["identity"]  # the default keeps the identity of older runs
+    assert main(base + ["--supervisor-config", str(cfg), "--no-supervisor"]) == 2
+    assert "contradict" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("text, match", [("headway_gap: 4.0\n", "unknown: \\['headway_gap'\\]"),
+                                         ("enabled: false\n", "unknown: \\['enabled'\\]"),
+                                         ("min_gap_m: near\n", "min_gap_m must be a number"),
+                                         ("range_substride: 1.5\n", "range_substride must be an integer"),
+                                         ("- 1\n", "expected a mapping")])
+def test_a_bad_supervisor_config_file_is_an_error(tmp_path, text, match):
+    from fisheye_follow.agents.e2e import load_supervisor_config
+
+    path = tmp_path / "sup.yaml"
+    path.write_text(text)
+    with pytest.raises(FisheyeFollowError, match=match):
+        load_supervisor_config(path)
+    with pytest.raises(FisheyeFollowError, match="No such file"):
+        load_supervisor_config(tmp_path / "missing.yaml")
+
+
+def test_the_shipped_supervisor_configs_load():
+    from pathlib import Path
+
+    from fisheye_follow.agents.e2e import load_supervisor_config
+
+    files = sorted((Path(__file__).parents[2] / "configs" / "supervisor").glob("*.yaml"))
+    assert files
+    for f in files:
+        assert load_supervisor_config(f).headway_gap_m > 2.0

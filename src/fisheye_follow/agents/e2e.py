@@ -71,6 +71,49 @@ class SupervisorConfig:
     # pixels (the rows of the feature stride are 1.8 m apart at 4-6 m); 0: on the feature cells
 
 
+def supervisor_config(supervisor) -> "SupervisorConfig":
+    """``supervisor``: a :class:`SupervisorConfig`, or a bool (the defaults, on or off)."""
+    return supervisor if isinstance(supervisor, SupervisorConfig) else SupervisorConfig(enabled=bool(supervisor))
+
+
+def load_supervisor_config(path) -> SupervisorConfig:
+    """A YAML mapping of :class:`SupervisorConfig` fields (the others keep their defaults), e.g.
+    ``headway_gap_m: 4.0``; unknown fields and non-numbers are errors."""
+    import dataclasses
+    from pathlib import Path
+
+    import yaml
+
+    from ..errors import FisheyeFollowError
+
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except (OSError, yaml.YAMLError) as exc:
+        raise FisheyeFollowError(f"supervisor config {path}: {exc}") from exc
+    fields = {f.name: f for f in dataclasses.fields(SupervisorConfig) if f.name != "enabled"}
+    if not isinstance(data, dict) or set(data) - set(fields):
+        raise FisheyeFollowError(f"supervisor config {path}: expected a mapping of {sorted(fields)}; "
+                                 f"unknown: {sorted(set(data) - set(fields)) if isinstance(data, dict) else data!r}")
+    out = {}
+    for k, v in data.items():
+        kind = type(getattr(SupervisorConfig(), k))
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or (kind is int and v != int(v)):
+            raise FisheyeFollowError(f"supervisor config {path}: {k} must be a{'n integer' if kind is int else ' number'}, "
+                                     f"got {v!r}")
+        out[k] = kind(v)
+    return SupervisorConfig(**out)
+
+
+def supervisor_changes(sup: SupervisorConfig) -> dict:
+    """The fields of ``sup`` that differ from the defaults (``enabled`` aside)."""
+    import dataclasses
+
+    default = SupervisorConfig()
+    return {f.name: getattr(sup, f.name) for f in dataclasses.fields(sup)
+            if f.name != "enabled" and getattr(sup, f.name) != getattr(default, f.name)}
+
+
 class E2EAgent:
     privileged = False
 
@@ -265,13 +308,13 @@ def _windowed_rate(samples: list[tuple[float, float]], t_s: float, value: float,
     return kept, float(np.polyfit(t - t[-1], [x[1] for x in kept], 1)[0])
 
 
-def load_e2e_agent(checkpoint, name: str = "e2e", device="cpu", supervisor: bool = True, backend: str = "torch",
+def load_e2e_agent(checkpoint, name: str = "e2e", device="cpu", supervisor=True, backend: str = "torch",
                    onnx_dir=None) -> E2EAgent:
     """The agent of a checkpoint. ``backend``: ``torch`` (fp32 on the CPU: at batch 1 bf16 autocast
     measured slower there, BENCHMARKS.md; autocast on CUDA) or ``onnxruntime``: the ONNX export in
     ``onnx_dir`` (exported there first when it holds none; a temporary directory when None), on the
-    CPU whatever ``device`` says."""
-    sup = SupervisorConfig(enabled=supervisor)
+    CPU whatever ``device`` says. ``supervisor``: on / off, or a :class:`SupervisorConfig`."""
+    sup = supervisor_config(supervisor)
     if backend == "onnxruntime":
         from ..runtime.export import OrtBackend, ensure_onnx
 

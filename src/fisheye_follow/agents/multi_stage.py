@@ -20,7 +20,7 @@ import numpy as np
 
 from ..runtime.engine import EngineOutput
 from .base import Observation
-from .e2e import E2EAgent, SupervisorConfig
+from .e2e import E2EAgent, SupervisorConfig, supervisor_config
 from .planner import LeadTrail, PlannerNet, load_planner
 
 
@@ -62,14 +62,14 @@ class MultiStageAgent(E2EAgent):
 
 
 def load_multi_stage_agent(perception_checkpoint, planner_path=None, name: str = "multi-stage", device="cpu",
-                           supervisor: bool = True, backend: str = "torch", onnx_dir=None) -> MultiStageAgent:
+                           supervisor=True, backend: str = "torch", onnx_dir=None) -> MultiStageAgent:
     """The agent of a perception checkpoint (a ``perception_only`` FollowNet, or any FollowNet, of
     which only the lead pose and speed are used) and a planner file (default: the shipped
     ``agents/data/multi_stage_planner.pt``). ``backend`` as for :func:`~.e2e.load_e2e_agent`."""
     from ..errors import FisheyeFollowError
 
     planner, _ = load_planner(planner_path)
-    sup = SupervisorConfig(enabled=supervisor)
+    sup = supervisor_config(supervisor)
     if backend == "onnxruntime":
         from ..runtime.export import OrtBackend, ensure_onnx
 

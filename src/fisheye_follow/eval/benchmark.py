@@ -28,9 +28,10 @@ ABLATION_MODELS = {"no-mask": {"use_mask": False}, "fixed-interval": {"sampler":
                    "single-frame": {"sampler": "single"}}
 
 
-def make_agent(name: str, checkpoint=None, supervisor: bool = True, backend: str = "torch", onnx_dir=None,
+def make_agent(name: str, checkpoint=None, supervisor=True, backend: str = "torch", onnx_dir=None,
                planner=None):
-    """An agent by name; the e2e agents run their network on ``backend`` (torch or onnxruntime)."""
+    """An agent by name; the e2e agents run their network on ``backend`` (torch or onnxruntime), with
+    ``supervisor`` on / off or as a :class:`~fisheye_follow.agents.e2e.SupervisorConfig`."""
     from ..agents.expert import ExpertAgent, ExpertPlanFollower
     from ..errors import FisheyeFollowError
 
