@@ -336,3 +336,29 @@ def test_the_upsampled_mask_of_a_single_cell_is_its_own_pixels_and_stays_near_th
     # high logits far from every kept cell (outside the lens, say) are not part of the mask
     logits[3, 0] = 3.0
     assert np.array_equal(upsampled_mask(logits, keep, (8, 10), 0.5), want)
+
+
+def test_a_rate_weighted_by_row_spacing_does_not_read_a_jump_from_a_far_row_as_speed(tiny_config):
+    """A lead read on a far row (spanning metres of road) for 0.5 s, then on a near row: the plain
+    line fit reads metres per second of closing, the fit weighted by one over each row's spacing far
+    less, and a steady lead on the near row reads no rate either way."""
+    from fisheye_follow.agents.e2e import row_spacing
+
+    def rate(weighted, seq):
+        torch.manual_seed(0)
+        agent = E2EAgent(FollowNet(tiny_config().model, default_rig()),
+                         supervisor=SupervisorConfig(range_rate_weighted=weighted))
+        for i, r in enumerate(seq):
+            agent._geometric_gap(_out(agent, r), 0.05 * i)
+        return agent._range_rate
+
+    agent = _agent(tiny_config)
+    col = agent._ground_x[:, agent._ground_x.shape[1] // 2] - 3.6
+    rows = np.flatnonzero(np.isfinite(col))
+    far, near = rows[0], rows[1]
+    step = row_spacing(agent._ground_x)[:, agent._ground_x.shape[1] // 2]
+    assert step[far] > 2 * step[near] and step[near] > 1.0
+    seq = [far] * 10 + [near] * 6
+    assert rate(False, seq) < -5.0
+    assert rate(False, seq) < 2 * rate(True, seq) < 0.0
+    assert rate(True, [near] * 16) == pytest.approx(0.0, abs=1e-9)

@@ -56,7 +56,7 @@ def test_a_supervisor_config_file_sets_the_e2e_supervisor_and_the_run_identity(m
 
     ckpt = _checkpoint(tmp_path)
     cfg = tmp_path / "sup.yaml"
-    cfg.write_text("headway_gap_m: 4\nrange_substride: 2\n")
+    cfg.write_text("headway_gap_m: 4\nrange_substride: 2\nrange_rate_weighted: true\n")
     seen = {}
 
     def fake_evaluate(make, scenarios, seeds, out, **kw):
@@ -70,7 +70,8 @@ def test_a_supervisor_config_file_sets_the_e2e_supervisor_and_the_run_identity(m
     assert main(base + ["--supervisor-config", str(cfg)]) == 0
     assert seen["sup"].enabled and seen["sup"].headway_gap_m == 4.0 and seen["sup"].range_substride == 2
     assert seen["sup"].min_gap_m == 2.0  # the rest keeps its defaults
-    assert seen["identity"]["supervisor_config"] == {"headway_gap_m": 4.0, "range_substride": 2}
+    assert seen["identity"]["supervisor_config"] == {"headway_gap_m": 4.0, "range_substride": 2,
+                                                     "range_rate_weighted": True}
     assert main(base) == 0
     assert "supervisor_config" not in seen["identity"]  # the default keeps the identity of older runs
     assert main(base + ["--supervisor-config", str(cfg), "--no-supervisor"]) == 2
@@ -81,6 +82,7 @@ def test_a_supervisor_config_file_sets_the_e2e_supervisor_and_the_run_identity(m
                                          ("enabled: false\n", "unknown: \\['enabled'\\]"),
                                          ("min_gap_m: near\n", "min_gap_m must be a number"),
                                          ("range_substride: 1.5\n", "range_substride must be an integer"),
+                                         ("range_rate_weighted: 1\n", "range_rate_weighted must be true or false"),
                                          ("- 1\n", "expected a mapping")])
 def test_a_bad_supervisor_config_file_is_an_error(tmp_path, text, match):
     from fisheye_follow.agents.e2e import load_supervisor_config

@@ -69,6 +69,8 @@ class SupervisorConfig:
     # metres of road and its rate is noise (it braked a car that was 9 m too far behind)
     range_substride: int = 0  # >0: range on the mask logits bilinearly upsampled to cells of this many
     # pixels (the rows of the feature stride are 1.8 m apart at 4-6 m); 0: on the feature cells
+    range_rate_weighted: bool = False  # the geometric range's line fit weighs each reading by one over the
+    # spacing of its row (a far row spans metres of road: a jump from it to a near row is not a speed)
 
 
 def supervisor_config(supervisor) -> "SupervisorConfig":
@@ -98,9 +100,13 @@ def load_supervisor_config(path) -> SupervisorConfig:
     out = {}
     for k, v in data.items():
         kind = type(getattr(SupervisorConfig(), k))
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or (kind is int and v != int(v)):
-            raise FisheyeFollowError(f"supervisor config {path}: {k} must be a{'n integer' if kind is int else ' number'}, "
-                                     f"got {v!r}")
+        if kind is bool:
+            ok, what = isinstance(v, bool), "true or false"
+        else:
+            ok = not isinstance(v, bool) and isinstance(v, (int, float)) and (kind is not int or v == int(v))
+            what = "an integer" if kind is int else "a number"
+        if not ok:
+            raise FisheyeFollowError(f"supervisor config {path}: {k} must be {what}, got {v!r}")
         out[k] = kind(v)
     return SupervisorConfig(**out)
 
@@ -131,6 +137,7 @@ class E2EAgent:
         self.follower = WaypointFollower()
         self.sup = supervisor
         self._ground_x = mask_ground_range(self.engine.cfg, supervisor.lead_clearance_m)
+        self._row_step = row_spacing(self._ground_x)
         sub = supervisor.range_substride
         self._ground_x_fine = (mask_ground_range(self.engine.cfg, supervisor.lead_clearance_m, stride=sub)
                                if sub else None)
@@ -145,11 +152,11 @@ class E2EAgent:
         self.interventions = {"ttc_or_gap": 0, "lead_lost": 0, "fault": 0}
         self.last_output: EngineOutput | None = None
         self.last_gap_m: float | None = None
-        self._ranges: list[tuple[float, float]] = []  # (t_s, geometric gap) over the rate window
+        self._ranges: list[tuple[float, float, float]] = []  # (t_s, geometric gap, fit weight) over the rate window
         self._range_rate = 0.0  # d(gap)/dt (m/s; negative: closing)
         self._geo_of: tuple = (None, None, None)  # (output, t_s, its geometric gap) of the last call
         self._cells: list[tuple[float, int]] = []  # (t_s, lifted mask cells) over the last second
-        self._net_gaps: list[tuple[float, float]] = []  # (t_s, the network's gap) over the rate window
+        self._net_gaps: list[tuple[float, float, float]] = []  # (t_s, the network's gap, 1) over the rate window
         self._gaps: list[tuple[float, float]] = []  # (t_s, gap used) over the standstill memory
         self._standing_close = False  # latched: stopped close behind the lead
         self._standstill_armed = True  # the latch sets only when the car has come to rest since its last release
@@ -233,7 +240,11 @@ class E2EAgent:
             self._ranges.clear()
             self._range_rate = 0.0
             return None
-        self._ranges, rate = _windowed_rate(self._ranges, t_s, gap, self.sup.range_rate_window_s)
+        weight = 1.0
+        if self.sup.range_rate_weighted:
+            cell = nearest_ground_cell(out.keep, self._ground_x)
+            weight = 1.0 / min(max(float(self._row_step[cell]), 0.05), 50.0)
+        self._ranges, rate = _windowed_rate(self._ranges, t_s, gap, self.sup.range_rate_window_s, weight)
         if rate is not None:
             self._range_rate = rate
         return gap
@@ -298,14 +309,17 @@ class E2EAgent:
         return cmd
 
 
-def _windowed_rate(samples: list[tuple[float, float]], t_s: float, value: float, window_s: float):
-    """Append ``(t_s, value)``, drop samples older than ``window_s``; returns the kept samples and the
-    slope (units/s) of a line fitted through them, None while they span less than half the window."""
-    kept = [x for x in samples if t_s - window_s <= x[0] < t_s] + [(t_s, value)]
+def _windowed_rate(samples: list[tuple[float, float, float]], t_s: float, value: float, window_s: float,
+                   weight: float = 1.0):
+    """Append ``(t_s, value, weight)``, drop samples older than ``window_s``; returns the kept samples and
+    the slope (units/s) of a line fitted through them, each residual times its weight (one over the
+    sample's uncertainty), None while they span less than half the window."""
+    kept = [x for x in samples if t_s - window_s <= x[0] < t_s] + [(t_s, value, weight)]
     t = np.array([x[0] for x in kept])
     if t[-1] - t[0] < 0.5 * window_s:
         return kept, None
-    return kept, float(np.polyfit(t - t[-1], [x[1] for x in kept], 1)[0])
+    w = np.array([x[2] for x in kept])
+    return kept, float(np.polyfit(t - t[-1], [x[1] for x in kept], 1, w=w)[0])
 
 
 def load_e2e_agent(checkpoint, name: str = "e2e", device="cpu", supervisor=True, backend: str = "torch",
@@ -338,11 +352,27 @@ def mask_ground_gap(keep: np.ndarray, ground_x: np.ndarray) -> float | None:
     given the forward distance at which each of its cells' rays meets the road, ``ground_x``
     (:func:`mask_ground_range`): the nearest such point of the mask's largest blob, ahead of the
     bumper; None when it has none."""
-    hits = ground_x[_largest_blob(keep)]
+    cell = nearest_ground_cell(keep, ground_x)
+    return None if cell is None else float(ground_x[cell]) - EGO_CAR.front_bumper_x_m
+
+
+def nearest_ground_cell(keep: np.ndarray, ground_x: np.ndarray) -> tuple[int, int] | None:
+    """``(row, col)`` of the cell of ``keep``'s largest blob whose ray meets the road nearest ahead of the
+    bumper (see :func:`mask_ground_gap`); None when there is none."""
     # a lead's base cannot be behind the ego's own bumper (a far-side cell of the 216-degree lens
     # meets the road behind the car: one such stray cell read as a gap of -24 m and stopped the car)
-    hits = hits[np.isfinite(hits) & (hits > EGO_CAR.front_bumper_x_m)]
-    return float(hits.min()) - EGO_CAR.front_bumper_x_m if hits.size else None
+    hits = np.where(_largest_blob(keep) & (ground_x > EGO_CAR.front_bumper_x_m), ground_x, np.inf)
+    k = int(np.argmin(hits))  # NaN compares False above, so it is never chosen
+    return None if not np.isfinite(hits.flat[k]) else np.unravel_index(k, hits.shape)
+
+
+def row_spacing(ground_x: np.ndarray) -> np.ndarray:
+    """``(H, W)`` metres of road between each cell's ground hit and that of the cell above it (the
+    step of the geometric range when a mask's lowest edge moves up a row; inf at the horizon)."""
+    step = np.full(ground_x.shape, np.inf)
+    with np.errstate(invalid="ignore"):
+        step[1:] = ground_x[:-1] - ground_x[1:]
+    return np.where(np.isfinite(step) & (step > 0), step, np.inf)
 
 
 def upsampled_mask(mask_logits: np.ndarray, keep: np.ndarray, size_hw: tuple[int, int],
