@@ -342,7 +342,7 @@ def test_a_rate_weighted_by_row_spacing_does_not_read_a_jump_from_a_far_row_as_s
     """A lead read on a far row (spanning metres of road) for 0.5 s, then on a near row: the plain
     line fit reads metres per second of closing, the fit weighted by one over each row's spacing far
     less, and a steady lead on the near row reads no rate either way."""
-    from fisheye_follow.agents.e2e import row_spacing
+    from fisheye_follow.agents.e2e import row_step
 
     def rate(weighted, seq):
         torch.manual_seed(0)
@@ -356,8 +356,10 @@ def test_a_rate_weighted_by_row_spacing_does_not_read_a_jump_from_a_far_row_as_s
     col = agent._ground_x[:, agent._ground_x.shape[1] // 2] - 3.6
     rows = np.flatnonzero(np.isfinite(col))
     far, near = rows[0], rows[1]
-    step = row_spacing(agent._ground_x)[:, agent._ground_x.shape[1] // 2]
+    mid = agent._ground_x.shape[1] // 2
+    step = {r: row_step(agent._ground_x, (r, mid)) for r in (far, near)}
     assert step[far] > 2 * step[near] and step[near] > 1.0
+    assert step[near] == pytest.approx(col[far] - col[near]) and row_step(agent._ground_x, (0, mid)) == np.inf
     seq = [far] * 10 + [near] * 6
     assert rate(False, seq) < -5.0
     assert rate(False, seq) < 2 * rate(True, seq) < 0.0

@@ -25,7 +25,8 @@ it (measured: a stopped lead at 3.9 m read as 5.4 m and 3 m/s); the geometric ra
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -81,7 +82,6 @@ def supervisor_config(supervisor) -> "SupervisorConfig":
 def load_supervisor_config(path) -> SupervisorConfig:
     """A YAML mapping of :class:`SupervisorConfig` fields (the others keep their defaults), e.g.
     ``headway_gap_m: 4.0``; unknown fields and non-numbers are errors."""
-    import dataclasses
     from pathlib import Path
 
     import yaml
@@ -93,10 +93,10 @@ def load_supervisor_config(path) -> SupervisorConfig:
         data = yaml.safe_load(path.read_text()) or {}
     except (OSError, yaml.YAMLError) as exc:
         raise FisheyeFollowError(f"supervisor config {path}: {exc}") from exc
-    fields = {f.name: f for f in dataclasses.fields(SupervisorConfig) if f.name != "enabled"}
-    if not isinstance(data, dict) or set(data) - set(fields):
-        raise FisheyeFollowError(f"supervisor config {path}: expected a mapping of {sorted(fields)}; "
-                                 f"unknown: {sorted(set(data) - set(fields)) if isinstance(data, dict) else data!r}")
+    names = {f.name for f in fields(SupervisorConfig)} - {"enabled"}
+    if not isinstance(data, dict) or set(data) - names:
+        raise FisheyeFollowError(f"supervisor config {path}: expected a mapping of {sorted(names)}; "
+                                 f"unknown: {sorted(set(data) - names) if isinstance(data, dict) else data!r}")
     out = {}
     for k, v in data.items():
         kind = type(getattr(SupervisorConfig(), k))
@@ -113,10 +113,8 @@ def load_supervisor_config(path) -> SupervisorConfig:
 
 def supervisor_changes(sup: SupervisorConfig) -> dict:
     """The fields of ``sup`` that differ from the defaults (``enabled`` aside)."""
-    import dataclasses
-
     default = SupervisorConfig()
-    return {f.name: getattr(sup, f.name) for f in dataclasses.fields(sup)
+    return {f.name: getattr(sup, f.name) for f in fields(sup)
             if f.name != "enabled" and getattr(sup, f.name) != getattr(default, f.name)}
 
 
@@ -137,7 +135,6 @@ class E2EAgent:
         self.follower = WaypointFollower()
         self.sup = supervisor
         self._ground_x = mask_ground_range(self.engine.cfg, supervisor.lead_clearance_m)
-        self._row_step = row_spacing(self._ground_x)
         sub = supervisor.range_substride
         self._ground_x_fine = (mask_ground_range(self.engine.cfg, supervisor.lead_clearance_m, stride=sub)
                                if sub else None)
@@ -231,19 +228,17 @@ class E2EAgent:
     def _measure_geometric_gap(self, out: EngineOutput, t_s: float) -> float | None:
         if out.keep is None or self._ground_x is None or out.keep.shape != self._ground_x.shape:
             return None
+        mask, grid = out.keep, self._ground_x
         if self._ground_x_fine is not None and out.mask_logits is not None:
-            fine = upsampled_mask(out.mask_logits, out.keep, self._ground_x_fine.shape, self.engine.cfg.mask_threshold)
-            gap = mask_ground_gap(fine, self._ground_x_fine)
-        else:
-            gap = mask_ground_gap(out.keep, self._ground_x)
-        if gap is None:
+            grid = self._ground_x_fine
+            mask = upsampled_mask(out.mask_logits, out.keep, grid.shape, self.engine.cfg.mask_threshold)
+        cell = nearest_ground_cell(mask, grid)
+        if cell is None:
             self._ranges.clear()
             self._range_rate = 0.0
             return None
-        weight = 1.0
-        if self.sup.range_rate_weighted:
-            cell = nearest_ground_cell(out.keep, self._ground_x)
-            weight = 1.0 / min(max(float(self._row_step[cell]), 0.05), 50.0)
+        gap = float(grid[cell]) - EGO_CAR.front_bumper_x_m
+        weight = 1.0 / min(max(row_step(grid, cell), 0.05), 50.0) if self.sup.range_rate_weighted else 1.0
         self._ranges, rate = _windowed_rate(self._ranges, t_s, gap, self.sup.range_rate_window_s, weight)
         if rate is not None:
             self._range_rate = rate
@@ -366,13 +361,12 @@ def nearest_ground_cell(keep: np.ndarray, ground_x: np.ndarray) -> tuple[int, in
     return None if not np.isfinite(hits.flat[k]) else np.unravel_index(k, hits.shape)
 
 
-def row_spacing(ground_x: np.ndarray) -> np.ndarray:
-    """``(H, W)`` metres of road between each cell's ground hit and that of the cell above it (the
-    step of the geometric range when a mask's lowest edge moves up a row; inf at the horizon)."""
-    step = np.full(ground_x.shape, np.inf)
-    with np.errstate(invalid="ignore"):
-        step[1:] = ground_x[:-1] - ground_x[1:]
-    return np.where(np.isfinite(step) & (step > 0), step, np.inf)
+def row_step(ground_x: np.ndarray, cell: tuple[int, int]) -> float:
+    """Metres of road between ``cell``'s ground hit and that of the cell above it: the step of the
+    geometric range when a mask's lowest edge moves up a row (inf at the horizon)."""
+    r, c = cell
+    step = float(ground_x[r - 1, c] - ground_x[r, c]) if r > 0 else math.inf
+    return step if math.isfinite(step) and step > 0 else math.inf
 
 
 def upsampled_mask(mask_logits: np.ndarray, keep: np.ndarray, size_hw: tuple[int, int],
