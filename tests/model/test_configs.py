@@ -9,7 +9,8 @@ from fisheye_follow.errors import FisheyeFollowError
 from fisheye_follow.model.config import config_from_dict, load_config
 
 CONFIG_DIR = Path(__file__).parents[2] / "configs"
-CONFIGS = sorted(CONFIG_DIR.rglob("*.yaml"))
+SUPERVISOR_DIR = CONFIG_DIR / "supervisor"  # e2e supervisor settings, not training configs (tests/eval)
+CONFIGS = sorted(p for p in CONFIG_DIR.rglob("*.yaml") if SUPERVISOR_DIR not in p.parents)
 
 
 @pytest.mark.parametrize("path", CONFIGS, ids=[str(p.relative_to(CONFIG_DIR)) for p in CONFIGS])
