@@ -22,17 +22,13 @@ range at all. Only the backbone and the mask head run.
 
 from __future__ import annotations
 
-import argparse
-import json
 import math
 
-import cv2
 import numpy as np
-import torch
+from heldout_masks import mask_frames, network_and_episodes, parser, write_rows
 
 from fisheye_follow.agents.e2e import SupervisorConfig, mask_ground_gap, mask_ground_range, upsampled_mask
-from fisheye_follow.data.episode_store import EpisodeReader, episode_id_of, list_episodes, read_episode_meta
-from fisheye_follow.model.train import load_checkpoint
+from fisheye_follow.data.episode_store import episode_id_of
 from fisheye_follow.model.train_data import lead_fraction
 from fisheye_follow.protocol import straight_gap_m
 
@@ -40,19 +36,11 @@ GAP_BINS_M = (0.0, 3.0, 5.0, 7.0, 9.0, 15.0, math.inf)
 VARIANTS = ("net cells", "net sub", "label cells", "label sub")
 
 
-@torch.no_grad()
 def frame_rows(net, path, every: int, sub_stride: int, ground: dict[str, np.ndarray]) -> list[dict]:
     w, h = net.cfg.image_size
     hf, wf = net.feature_size
-    with EpisodeReader(path) as r:
-        vec = r.vectors()
-        idx = list(range(0, len(vec["t_s"]), every))
-        fr = r.frames(idx, images=("rgb", "instance_id"))
-    imgs = np.stack([cv2.resize(x, (w, h), interpolation=cv2.INTER_AREA) for x in fr["rgb"]])
-    x = torch.from_numpy(imgs).permute(0, 3, 1, 2).float() / 255.0
-    logits = net.mask_head(net.features(x))[:, 0]
-    keep = net.mask_keep(logits).numpy()
-    logits = logits.numpy()
+    vec, idx, fr, logits, keep = mask_frames(net, path, every)
+    keep, logits = keep.numpy(), logits.numpy()
     rows = []
     for i, k in enumerate(idx):
         lead_cells = lead_fraction(fr["instance_id"][i], (wf, hf)) >= 0.5
@@ -87,27 +75,15 @@ def summary(rows: list[dict]) -> list[dict]:
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("checkpoint")
-    ap.add_argument("data")
-    ap.add_argument("--split", default="test")
-    ap.add_argument("--every", type=int, default=2, help="every k-th frame of an episode")
-    ap.add_argument("--ids", type=int, nargs=2, default=None, metavar=("FIRST", "LAST"),
-                    help="only episodes with ids in [FIRST, LAST]")
+    ap = parser(__doc__)
     ap.add_argument("--sub-stride", type=int, default=2, help="pixels per cell of the finer range")
-    ap.add_argument("--out", default=None, help="write the per-frame rows here (JSON)")
     args = ap.parse_args()
-    net, _ = load_checkpoint(args.checkpoint)
-    net.eval()
+    net, paths = network_and_episodes(args)
     clearance = SupervisorConfig().lead_clearance_m
     ground = {"cells": mask_ground_range(net.cfg, clearance),
               "sub": mask_ground_range(net.cfg, clearance, stride=args.sub_stride)}
-    paths = [p for p in list_episodes(args.data) if read_episode_meta(p)["split"] == args.split
-             and (args.ids is None or args.ids[0] <= episode_id_of(p) <= args.ids[1])]
     rows = [r for p in paths for r in frame_rows(net, p, args.every, args.sub_stride, ground)]
-    if args.out:
-        with open(args.out, "w") as f:
-            json.dump(rows, f)
+    write_rows(args.out, rows)
     print(f"{args.checkpoint}: {len(paths)} episodes, {len(rows)} frames with the lead in view; "
           f"per cell: median error / median |error| (m) / read > 1 m short / no range")
     print("| gap | frames | " + " | ".join(VARIANTS) + " |\n|---|---|" + "---|" * len(VARIANTS))

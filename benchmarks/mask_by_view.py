@@ -13,34 +13,23 @@ lead), then the mean recall, precision and IoU of the cells.
 
 from __future__ import annotations
 
-import argparse
-import json
 import math
 
-import cv2
 import numpy as np
 import torch
+from heldout_masks import mask_frames, network_and_episodes, parser, write_rows
 
-from fisheye_follow.data.episode_store import EpisodeReader, episode_id_of, list_episodes, read_episode_meta
+from fisheye_follow.data.episode_store import episode_id_of
 from fisheye_follow.model.open_loop import mask_failures
-from fisheye_follow.model.train import load_checkpoint
 from fisheye_follow.model.train_data import lead_fraction
 
 GAP_SPLIT_M = 9.0
 BEARING_SPLIT_DEG = 10.0
 
 
-@torch.no_grad()
 def frame_rows(net, path, every: int) -> list[dict]:
-    w, h = net.cfg.image_size
     hf, wf = net.feature_size
-    with EpisodeReader(path) as r:
-        vec = r.vectors()
-        idx = list(range(0, len(vec["t_s"]), every))
-        fr = r.frames(idx, images=("rgb", "instance_id"))
-    imgs = np.stack([cv2.resize(x, (w, h), interpolation=cv2.INTER_AREA) for x in fr["rgb"]])
-    x = torch.from_numpy(imgs).permute(0, 3, 1, 2).float() / 255.0
-    keep = net.mask_keep(net.mask_head(net.features(x))[:, 0])
+    vec, idx, fr, _, keep = mask_frames(net, path, every)
     frac = torch.from_numpy(np.stack([lead_fraction(m, (wf, hf)) for m in fr["instance_id"]]))
     lead = (frac >= 0.5) & net.cell_valid[None]
     _, missed, elsewhere = mask_failures(keep, lead)
@@ -81,23 +70,10 @@ def summary(rows: list[dict]) -> list[dict]:
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("checkpoint")
-    ap.add_argument("data")
-    ap.add_argument("--split", default="test")
-    ap.add_argument("--every", type=int, default=2, help="every k-th frame of an episode")
-    ap.add_argument("--ids", type=int, nargs=2, default=None, metavar=("FIRST", "LAST"),
-                    help="only episodes with ids in [FIRST, LAST]")
-    ap.add_argument("--out", default=None, help="write the per-frame rows here (JSON)")
-    args = ap.parse_args()
-    net, _ = load_checkpoint(args.checkpoint)
-    net.eval()
-    paths = [p for p in list_episodes(args.data) if read_episode_meta(p)["split"] == args.split
-             and (args.ids is None or args.ids[0] <= episode_id_of(p) <= args.ids[1])]
+    args = parser(__doc__).parse_args()
+    net, paths = network_and_episodes(args)
     rows = [r for p in paths for r in frame_rows(net, p, args.every)]
-    if args.out:
-        with open(args.out, "w") as f:
-            json.dump(rows, f)
+    write_rows(args.out, rows)
     print(f"{args.checkpoint}: {len(paths)} episodes, {len(rows)} frames with the lead in view")
     print("| group | frames | missed % | elsewhere % | recall | precision | IoU |\n|---|---|---|---|---|---|---|")
     for g in summary(rows):
