@@ -4,10 +4,9 @@ import numpy as np
 import pytest
 import torch
 
-from fisheye_follow.agents.e2e import E2EAgent, SupervisorConfig, lead_sized, mask_ground_gap, mask_ground_range
+from fisheye_follow.agents.e2e import E2EAgent, SupervisorConfig, mask_ground_range
 from fisheye_follow.camera import default_rig
 from fisheye_follow.model.network import FollowNet
-from fisheye_follow.protocol import EGO_CAR
 from fisheye_follow.runtime.engine import EngineOutput
 from fisheye_follow.sim.vehicle_dynamics import Command
 
@@ -28,31 +27,11 @@ def _agent(tiny_config):
     return E2EAgent(FollowNet(tiny_config().model, default_rig()), supervisor=SupervisorConfig())
 
 
-def _blob(shape, row, cells):
-    """``shape`` bool: ``cells`` cells in rows about twice as wide as the blob is tall (a car), upwards
-    from row ``row``, about the middle column."""
-    keep = np.zeros(shape, bool)
-    width = min(int(np.ceil(np.sqrt(2 * cells))), shape[1] - 2)
-    left = shape[1] // 2 - width // 2
-    for k in range(cells):
-        keep[row - k // width, left + k % width] = True
-    return keep
-
-
-def _lead_cells(agent, row) -> int:
-    """The fewest cells of a blob based at feature row ``row`` that the supervisor takes for a lead."""
-    cells = 1
-    while not lead_sized(_blob(agent._ground_x.shape, row, cells).mean(),
-                         mask_ground_gap(_blob(agent._ground_x.shape, row, cells), agent._ground_x), agent.sup):
-        cells += 1
-    return cells
-
-
-def _out(agent, row, lead_x=12.0, lead_v=4.0, cells=None):
-    """The lead kept as a blob of ``cells`` cells (default: :func:`_lead_cells`) whose lowest row is
-    feature row ``row``, about the image's middle column."""
-    cells = _lead_cells(agent, row) if cells is None else cells
-    keep = _blob(agent._ground_x.shape, row, cells)
+def _out(agent, row, lead_x=12.0, lead_v=4.0, cells=1):
+    """The lead kept as ``cells`` cells of feature row ``row`` about the image's middle column."""
+    keep = np.zeros(agent._ground_x.shape, bool)
+    mid = keep.shape[1] // 2
+    keep[row, mid - cells // 2:mid - cells // 2 + cells] = True
     return EngineOutput(np.zeros((10, 2)), np.array([lead_x, 0.0, 0.0]), lead_v, cells, keep=keep)
 
 
@@ -309,7 +288,7 @@ def test_stray_mask_cells_do_not_set_the_geometric_range(tiny_config):
     keep = np.zeros(gx.shape, bool)
     keep[lead_row - 2:lead_row + 1, mid - 3:mid + 4] = True  # the lead: a 3 x 7 blob
     clean = agent._geometric_gap(EngineOutput(np.zeros((10, 2)), np.array([9.0, 0, 0]), 4.0, int(keep.sum()),
-                                              keep=keep.copy()), 0.0, 4.0)
+                                              keep=keep.copy()), 0.0)
     assert abs(clean - (col[lead_row] - 3.6)) < 0.5
     behind = np.argwhere(np.isfinite(gx) & (gx < 0.0))
     assert behind.size  # the 216-degree lens does see the road behind the camera
@@ -319,7 +298,7 @@ def test_stray_mask_cells_do_not_set_the_geometric_range(tiny_config):
     assert np.isfinite(gx[r, c]) and gx[r, c] - 3.6 < clean - 0.5
     stray[r, c:c + 2] = True
     got = agent._geometric_gap(EngineOutput(np.zeros((10, 2)), np.array([9.0, 0, 0]), 4.0, int(stray.sum()),
-                                            keep=stray), 0.05, 4.0)
+                                            keep=stray), 0.05)
     assert got == clean
 
 
@@ -336,10 +315,9 @@ def test_the_finer_range_puts_a_lower_edge_between_two_feature_rows(tiny_config)
     logits[out.keep] = 4.0
     mid = out.keep.shape[1] // 2
     logits[row + 1, mid - 1:mid + 2] = -0.5  # just below the threshold (logit 0)
-    coarse = agent._geometric_gap(out, 0.0, 4.0)
-    agent.reset()  # a second, separate reading (the first would bound it from below)
+    coarse = agent._geometric_gap(out, 0.0)
     fine = agent._geometric_gap(EngineOutput(out.waypoints, out.lead_pose, 4.0, 3, keep=out.keep,
-                                             mask_logits=logits), 0.05, 4.0)
+                                             mask_logits=logits), 0.05)
     assert coarse == pytest.approx(col[row] - 3.6, abs=0.05)
     assert col[row + 1] - 3.6 < fine < coarse - 0.1
     assert agent._ground_x_fine.shape == (2 * out.keep.shape[0], 2 * out.keep.shape[1])
@@ -371,7 +349,7 @@ def test_a_rate_weighted_by_row_spacing_does_not_read_a_jump_from_a_far_row_as_s
         agent = E2EAgent(FollowNet(tiny_config().model, default_rig()),
                          supervisor=SupervisorConfig(range_rate_weighted=weighted))
         for i, r in enumerate(seq):
-            agent._geometric_gap(_out(agent, r), 0.05 * i, 4.0)
+            agent._geometric_gap(_out(agent, r), 0.05 * i)
         return agent._range_rate
 
     agent = _agent(tiny_config)
@@ -386,62 +364,3 @@ def test_a_rate_weighted_by_row_spacing_does_not_read_a_jump_from_a_far_row_as_s
     assert rate(False, seq) < -5.0
     assert rate(False, seq) < 2 * rate(True, seq) < 0.0
     assert rate(True, [near] * 16) == pytest.approx(0.0, abs=1e-9)
-
-
-def test_a_few_stray_cells_far_below_the_last_gap_do_not_range_the_lead(tiny_config):
-    """Measured: a lead 15 m ahead in a turn, its mask a few cells, then 5-12 stray cells ranging
-    1.9-4.2 m: the car braked at -5 m/s^2 and latched the lead as lost close for good."""
-    agent = _agent(tiny_config)
-    col = agent._ground_x[:, agent._ground_x.shape[1] // 2]
-    rows = np.flatnonzero(np.isfinite(col))
-    cruise = Command(accel_mps2=0.5, steer_rad=0.0)
-    for k in range(10):  # following a lead about 10 m ahead
-        assert agent._guard(cruise, _out(agent, rows[0]), v=4.0, t_s=0.05 * k).accel_mps2 == 0.5
-    followed = agent.last_gap_m
-    assert followed > 7.0  # the network's gap; the geometric one reads 10 m
-    stray = _out(agent, rows[3], cells=3)  # three cells three rows nearer: 2 m
-    assert _lead_cells(agent, rows[3]) > 3
-    assert agent._guard(cruise, stray, v=4.0, t_s=0.5).accel_mps2 == 0.5
-    assert agent.last_gap_m == pytest.approx(followed, abs=0.1)
-    # as many cells one row nearer than the last reading: the lead's base may be anywhere in a row
-    agent._guard(cruise, _out(agent, rows[1], cells=3), v=4.0, t_s=0.55)
-    assert agent.last_gap_m == pytest.approx(col[rows[1]] - EGO_CAR.front_bumper_x_m, abs=0.05)
-    # but not a row further each step: the readings of the last second still bound it (measured: stray
-    # cells walked down a row a step, 6.5 -> 4.1 -> 2.8 -> 1.8 m, while the lead was 15 m ahead)
-    agent._guard(cruise, _out(agent, rows[2], cells=3), v=4.0, t_s=0.6)
-    assert agent.last_gap_m > col[rows[2]] - EGO_CAR.front_bumper_x_m + 1.0
-    # a lead-sized blob is believed however far it drops
-    fresh = _agent(tiny_config)
-    for k in range(10):
-        fresh._guard(cruise, _out(fresh, rows[0]), v=4.0, t_s=0.05 * k)
-    lead = _out(fresh, rows[3])
-    assert fresh._guard(cruise, lead, v=4.0, t_s=0.5).accel_mps2 <= -1.0
-    assert fresh.last_gap_m == pytest.approx(mask_ground_gap(lead.keep, fresh._ground_x))
-    assert fresh.last_gap_m < 2.5
-
-
-def test_the_lost_close_latch_opens_only_on_a_blob_the_size_of_a_lead_at_its_range(tiny_config):
-    """Measured: standing 0.6 m behind the lead, a 22-cell fragment of it ranged 4.6 m, opened the latch
-    and the car drove into the lead."""
-    from fisheye_follow.agents.base import Observation
-    from fisheye_follow.sim.odometry import OdometryReading
-
-    agent = _agent(tiny_config)
-    col = agent._ground_x[:, agent._ground_x.shape[1] // 2]
-    row = int(np.flatnonzero(np.isfinite(col) & (col - EGO_CAR.front_bumper_x_m > 4.0))[-1])
-    need = _lead_cells(agent, row)
-    whole = SupervisorConfig().release_cells_fraction * agent._n_cells
-    assert whole < need - 1  # a fragment can be whole (the old test) and still too small for its range
-    agent.follower.command = lambda *a, **k: Command(accel_mps2=1.0, steer_rad=0.0)
-
-    def step(out, k):
-        agent.engine.step = lambda *a, **kw: out
-        odo = OdometryReading(t=0.05 * k, pose_odom=(0.0, 0.0, 0.0), speed_mps=0.0, yaw_rate_radps=0.0)
-        return agent.step(Observation(image=None, t_s=0.05 * k, odometry=odo)).accel_mps2
-
-    agent._lost_close, agent.last_gap_m = True, 0.6
-    for k in range(5):
-        assert step(_out(agent, row, lead_x=5.0, lead_v=0.0, cells=need - 1), k) < 0
-        assert agent._lost_close
-    step(_out(agent, row, lead_x=5.0, lead_v=0.0, cells=need), 5)
-    assert not agent._lost_close

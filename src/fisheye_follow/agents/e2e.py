@@ -72,14 +72,6 @@ class SupervisorConfig:
     # pixels (the rows of the feature stride are 1.8 m apart at 4-6 m); 0: on the feature cells
     range_rate_weighted: bool = False  # the geometric range's line fit weighs each reading by one over the
     # spacing of its row (a far row spans metres of road: a jump from it to a near row is not a speed)
-    lead_share_at_1m: float = 0.375  # the share of the image's cells that a lead's blob covers at a 1 m
-    # gap, falling as 1/gap^2 (held-out labels: gap x sqrt(cells) is 29-37 on 2,560 cells at 2-25 m)
-    min_lead_size: float = 0.5  # a geometric range nearer than the last second's readings allow (each
-    # less the closing since, and the new reading's own row), or one that opens the lost-close latch,
-    # needs a blob at least this share of a lead's at that range: stray cells by a lead 15 m ahead
-    # walked down a row a step, 6.5 -> 1.8 m, braked the car and latched it as lost (route,
-    # headway 3.5 and 4 m); 0: off
-    closing_margin_mps: float = 1.0  # a gap shrinks at most at the ego's speed plus this
 
 
 def supervisor_config(supervisor) -> "SupervisorConfig":
@@ -160,9 +152,6 @@ class E2EAgent:
         self._ranges: list[tuple[float, float, float]] = []  # (t_s, geometric gap, fit weight) over the rate window
         self._range_rate = 0.0  # d(gap)/dt (m/s; negative: closing)
         self._geo_of: tuple = (None, None, None)  # (output, t_s, its geometric gap) of the last call
-        self._geo_lead_sized = False  # whether the last geometric gap came from a blob the size of a lead
-        self._last_gap_t: float | None = None  # when last_gap_m was set
-        self._believed: list[tuple[float, float]] = []  # (t_s, geometric gap) believed over the rate window
         self._cells: list[tuple[float, int]] = []  # (t_s, lifted mask cells) over the last second
         self._net_gaps: list[tuple[float, float, float]] = []  # (t_s, the network's gap, 1) over the rate window
         self._gaps: list[tuple[float, float]] = []  # (t_s, gap used) over the standstill memory
@@ -193,9 +182,8 @@ class E2EAgent:
                 # held the car 2 s while the lead drove off; the standstill latch guards it instead
                 self._lost_close = True
             if self._lost_close and seen:  # released once the lead is seen whole and its base not close
-                geo = self._geometric_gap(out, obs.t_s, v)
-                self._lost_close = not (self._whole(out) and geo is not None and geo >= self.sup.lost_close_gap_m
-                                        and self._geo_lead_sized)
+                geo = self._geometric_gap(out, obs.t_s)
+                self._lost_close = not (self._whole(out) and geo is not None and geo >= self.sup.lost_close_gap_m)
             if self._lost_close or (not seen and lost_for > self.sup.lost_after_s):
                 self.interventions["lead_lost"] += 1
                 return self._slow_down(v, self.sup.lost_close_decel_mps2 if self._lost_close else
@@ -228,51 +216,33 @@ class E2EAgent:
         self.last_cmd = Command(accel_mps2=a, steer_rad=self.last_cmd.steer_rad)
         return self.last_cmd
 
-    def _geometric_gap(self, out: EngineOutput, t_s: float, v_mps: float) -> float | None:
+    def _geometric_gap(self, out: EngineOutput, t_s: float) -> float | None:
         """Bumper gap from where the lifted mask meets the road; updates the smoothed range rate.
         Computed once per step (the lost-lead release and the guard both ask for it)."""
         if self._geo_of[0] is out and self._geo_of[1] == t_s:
             return self._geo_of[2]
-        gap = self._measure_geometric_gap(out, t_s, v_mps)
+        gap = self._measure_geometric_gap(out, t_s)
         self._geo_of = (out, t_s, gap)
         return gap
 
-    def _measure_geometric_gap(self, out: EngineOutput, t_s: float, v_mps: float) -> float | None:
+    def _measure_geometric_gap(self, out: EngineOutput, t_s: float) -> float | None:
         if out.keep is None or self._ground_x is None or out.keep.shape != self._ground_x.shape:
             return None
         mask, grid = out.keep, self._ground_x
         if self._ground_x_fine is not None and out.mask_logits is not None:
             grid = self._ground_x_fine
             mask = upsampled_mask(out.mask_logits, out.keep, grid.shape, self.engine.cfg.mask_threshold)
-        blob = _largest_blob(mask)
-        cell = nearest_ground_cell(blob, grid)
+        cell = nearest_ground_cell(mask, grid)
         if cell is None:
             self._ranges.clear()
             self._range_rate = 0.0
             return None
         gap = float(grid[cell]) - EGO_CAR.front_bumper_x_m
-        self._geo_lead_sized = lead_sized(float(blob.mean()), gap, self.sup)
-        if not self._geo_lead_sized and self._drops_too_far(gap, row_step(grid, cell), t_s, v_mps):
-            return None  # stray cells, not the lead's base: skipped, the rate window kept
-        window = self.sup.range_rate_window_s
-        self._believed = [b for b in self._believed if t_s - window <= b[0] < t_s] + [(t_s, gap)]
         weight = 1.0 / min(max(row_step(grid, cell), 0.05), 50.0) if self.sup.range_rate_weighted else 1.0
         self._ranges, rate = _windowed_rate(self._ranges, t_s, gap, self.sup.range_rate_window_s, weight)
         if rate is not None:
             self._range_rate = rate
         return gap
-
-    def _drops_too_far(self, gap_m: float, row_step_m: float, t_s: float, v_mps: float) -> bool:
-        """Whether a geometric gap is nearer than any the last second allows: each believed reading (and
-        the last gap used) bounds the gap from below, less what closing at ``v_mps`` plus the margin can
-        take off since; the new reading's lead may be anywhere up to its next row (``row_step_m``)."""
-        closing = max(v_mps, 0.0) + self.sup.closing_margin_mps
-        window = self.sup.range_rate_window_s
-        past = [b for b in self._believed if t_s - window <= b[0] < t_s]
-        if self._last_gap_t is not None:
-            past.append((self._last_gap_t, self.last_gap_m))
-        bound = max((g - closing * (t_s - t) for t, g in past), default=-math.inf)
-        return gap_m + row_step_m < bound
 
     def _guard(self, cmd: Command, out: EngineOutput, v: float, t_s: float = 0.0) -> Command:
         """Brake if the gap or the time-to-collision is below the limits."""
@@ -284,7 +254,7 @@ class E2EAgent:
         self._net_gaps, rate = _windowed_rate(self._net_gaps, t_s, gap, self.sup.range_rate_window_s)
         if rate is not None:
             closing = max(closing, -rate)
-        geo = self._geometric_gap(out, t_s, v)
+        geo = self._geometric_gap(out, t_s)
         if geo is not None and geo < self.sup.geometric_max_m:
             gap = min(gap, geo)
             closing = max(closing, -self._range_rate)
@@ -294,7 +264,7 @@ class E2EAgent:
         if self._gaps:
             gap = min(gap, min(g + self.sup.gap_growth_mps * (t_s - tg) for tg, g in self._gaps))
         self._gaps.append((t_s, gap))
-        self.last_gap_m, self._last_gap_t = gap, t_s
+        self.last_gap_m = gap
         ttc = gap / closing if closing > 0.1 else np.inf
         a = cmd.accel_mps2
         room = max(gap - 0.5, 0.1)  # braking distance left, with half a metre to spare
@@ -412,12 +382,6 @@ def upsampled_mask(mask_logits: np.ndarray, keep: np.ndarray, size_hw: tuple[int
     near = ndimage.binary_dilation(keep, structure=np.ones((3, 3), bool))
     near = np.repeat(np.repeat(near, h // hf, axis=0), w // wf, axis=1)
     return (up >= np.log(threshold / (1.0 - threshold))) & near
-
-
-def lead_sized(blob_share: float, gap_m: float, sup: SupervisorConfig) -> bool:
-    """Whether a blob covering ``blob_share`` of the image's cells is big enough for a lead ``gap_m``
-    ahead: at least ``sup.min_lead_size`` of ``sup.lead_share_at_1m / gap^2`` (always, when that is 0)."""
-    return blob_share >= sup.min_lead_size * sup.lead_share_at_1m / max(gap_m, 0.5) ** 2
 
 
 def _largest_blob(keep: np.ndarray) -> np.ndarray:
