@@ -206,6 +206,25 @@ def _cmd_evaluate(args) -> int:
     return 0 if all(r["collision"] is None for r in result["runs"]) else 1
 
 
+def _cmd_trace(args) -> int:
+    import json
+
+    from .eval.benchmark import make_agent
+    from .eval.supervisor_trace import format_trace, trace_episode
+
+    _set_threads(args)
+    agent = make_agent("e2e", args.checkpoint, _supervisor(args), args.backend, _onnx_dir(args, "e2e"))
+    rows = trace_episode(agent, args.scenario, args.seed, args.until)
+    print(format_trace(rows, args.from_s, args.every))
+    if args.out:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(json.dumps({"scenario": args.scenario, "seed": args.seed,
+                                        "checkpoint": str(args.checkpoint) if args.checkpoint else "shipped",
+                                        "rows": rows}, default=float))
+        print(f"trace: {args.out} ({len(rows)} steps)")
+    return 0
+
+
 def _cmd_open_loop(args) -> int:
     import json
 
@@ -389,6 +408,22 @@ def build_parser() -> argparse.ArgumentParser:
                    help="skip the episodes already in --out/runs for the same agent, checkpoint and options")
     _add_backend_args(p)
     p.set_defaults(func=_cmd_evaluate)
+
+    p = sub.add_parser("trace", help="the e2e agent's supervisor step by step through one scenario, beside "
+                                     "the simulator's truth")
+    p.add_argument("--checkpoint", type=Path, default=None, help="default: the shipped network")
+    p.add_argument("--scenario", required=True)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--until", type=float, default=None, metavar="T", help="stop at T s (default: the episode's end)")
+    p.add_argument("--from", dest="from_s", type=float, default=0.0, metavar="T", help="print from T s on")
+    p.add_argument("--every", type=float, default=0.5, help="print a row every this many s (0: every step); "
+                   "steps braking harder than 2.5 m/s^2 are always printed")
+    p.add_argument("--out", type=Path, default=None, help="write every step here (JSON)")
+    p.add_argument("--no-supervisor", action="store_true", help="the network alone")
+    p.add_argument("--supervisor-config", type=Path, default=None, metavar="FILE",
+                   help="YAML of SupervisorConfig fields that replace the defaults (configs/supervisor/)")
+    _add_backend_args(p)
+    p.set_defaults(func=_cmd_trace)
 
     p = sub.add_parser("open-loop", help="a checkpoint's open-loop errors on a dataset split, overall, per gap "
                                          "range and per scenario tag")

@@ -192,6 +192,21 @@ class E2EAgent:
         self.last_cmd = cmd
         return cmd
 
+    def supervisor_state(self) -> dict:
+        """What the supervisor held after the last step (for traces): the mask's largest blob (cells, and
+        its ``(row, col)`` that meets the road nearest), the gap it used and the geometric one (m, None
+        where there was none this step), the geometric range's rate (m/s, negative: closing), its two
+        latches, and the command it gave."""
+        out = self.last_output
+        geo = self._geo_of[2] if self._geo_of[0] is out and out is not None else None
+        blob = _largest_blob(out.keep) if out is not None and out.keep is not None else None
+        cell = None if blob is None or self._ground_x is None else nearest_ground_cell(blob, self._ground_x)
+        return {"blob_cells": 0 if blob is None else int(blob.sum()),
+                "blob_cell": None if cell is None else [int(c) for c in cell],
+                "gap_used_m": self.last_gap_m, "geometric_gap_m": geo, "range_rate_mps": self._range_rate,
+                "lost_close": self._lost_close, "standing_close": self._standing_close,
+                "accel_mps2": self.last_cmd.accel_mps2, "steer_rad": self.last_cmd.steer_rad}
+
     def _waypoints(self, out: EngineOutput, obs: Observation) -> np.ndarray | None:
         """The plan to follow, None on a fault (the multi-stage agent plans here from the explicit outputs)."""
         return out.waypoints
