@@ -37,6 +37,7 @@ import torch
 
 from fisheye_follow.camera import default_rig
 from fisheye_follow.model.config import load_config
+from fisheye_follow.model.image_input import network_input
 from fisheye_follow.model.network import FollowNet
 from fisheye_follow.runtime.engine import FRAME_DT_S, StreamingEngine
 from fisheye_follow.runtime.export import OrtBackend, export_onnx
@@ -61,13 +62,9 @@ def synthetic_frames(size, n, seed=0, speed_mps=10.0, curvature=0.01):
         yaw += speed_mps * FRAME_DT_S * curvature * math.sin(k / 400.0)
 
 
-def image_tensor(img):
-    return torch.from_numpy(img).permute(2, 0, 1)[None].float() / 255.0
-
-
 def force_mask(net, frames, fraction):
     """Scale and shift the mask head's last layer so ~``fraction`` of the lens cells are lifted."""
-    x = torch.cat([image_tensor(f[0]) for f in frames])
+    x = torch.cat([network_input(f[0], net.cfg.image_size) for f in frames])
     head = net.mask_head[-1]
     thr = net.cfg.mask_threshold
     with torch.no_grad():
@@ -101,7 +98,7 @@ class NaivePipeline:
     def step(self, img, t, pose):
         self.fid += 1
         fid = self.fid
-        self.images[fid], self.odom[fid] = image_tensor(img), pose
+        self.images[fid], self.odom[fid] = network_input(img, self.net.cfg.image_size), pose
         lead = self.lead_xy_odom if self.lead_xy_odom is not None else np.array([pose[0] + 8.0, pose[1]])
         ids = [i if i in self.images else fid for i in self.sampler.update(fid, lead, self.lead_distance).frame_ids]
         vel = max(fid - self.k_velocity, min(self.images))
@@ -179,7 +176,7 @@ def main():
     def backbone(dtype):
         def run(img, t, pose):
             with torch.no_grad(), torch.autocast("cpu", dtype=dtype or torch.float32, enabled=dtype is not None):
-                net.features(image_tensor(img))
+                net.features(network_input(img, net.cfg.image_size))
         return run
 
     def engine_step(eng):

@@ -6,11 +6,11 @@ from __future__ import annotations
 import argparse
 import json
 
-import cv2
 import numpy as np
 import torch
 
 from fisheye_follow.data.episode_store import EpisodeReader, episode_id_of, list_episodes, read_episode_meta
+from fisheye_follow.model.image_input import network_input
 from fisheye_follow.model.train import load_checkpoint
 
 
@@ -40,14 +40,11 @@ def network_and_episodes(args):
 def mask_frames(net, path, every: int):
     """Every ``every``-th frame of an episode: ``(vectors, frame indices, frames with rgb and
     instance_id, mask logits (B, Hf, Wf), kept cells (B, Hf, Wf) bool)``."""
-    w, h = net.cfg.image_size
     with EpisodeReader(path) as r:
         vec = r.vectors()
         idx = list(range(0, len(vec["t_s"]), every))
         fr = r.frames(idx, images=("rgb", "instance_id"))
-    imgs = np.stack([cv2.resize(x, (w, h), interpolation=cv2.INTER_AREA) for x in fr["rgb"]])
-    x = torch.from_numpy(imgs).permute(0, 3, 1, 2).float() / 255.0
-    logits = net.mask_head(net.features(x))[:, 0]
+    logits = net.mask_head(net.features(network_input(np.stack(fr["rgb"]), net.cfg.image_size)))[:, 0]
     return vec, idx, fr, logits, net.mask_keep(logits)
 
 

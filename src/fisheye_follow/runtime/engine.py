@@ -22,12 +22,12 @@ import math
 from collections import OrderedDict
 from dataclasses import dataclass, field
 
-import cv2
 import numpy as np
 import torch
 
 from ..sampling import make_sampler
 from ..sim.odometry import relative_pose, transform_points
+from ..model.image_input import network_input
 from ..model.network import FollowNet
 
 FRAME_DT_S = 0.05
@@ -148,10 +148,7 @@ class StreamingEngine:
         self.frame_id += 1
         fid = self.frame_id
         odom = tuple(float(v) for v in odom_pose)
-        w, h = self.cfg.image_size
-        img = image if image.shape[:2] == (h, w) else cv2.resize(image, (w, h), interpolation=cv2.INTER_AREA)
-        x = torch.from_numpy(np.ascontiguousarray(img)).to(self.device).permute(2, 0, 1)[None].float() / 255.0
-        enc = self.backend.encode(x)
+        enc = self.backend.encode(network_input(image, self.cfg.image_size, self.device))
         bev = enc["bev"][0]  # (C, NX, NY)
         self._store(fid, bev, odom)
         # history from the queue, on the last estimate of the lead (one frame of lag)
