@@ -306,6 +306,12 @@ def _add_backend_args(p) -> None:
                         "the cores: oversubscribed threads made a step 20x slower here")
 
 
+def _add_supervisor_args(p) -> None:
+    p.add_argument("--no-supervisor", action="store_true", help="e2e agents without the safety supervisor")
+    p.add_argument("--supervisor-config", type=Path, default=None, metavar="FILE",
+                   help="YAML of SupervisorConfig fields that replace the defaults (configs/supervisor/)")
+
+
 def _set_threads(args) -> None:
     if getattr(args, "threads", None) is not None:
         if args.threads < 1:
@@ -400,9 +406,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenarios", nargs="*", default=None, help="a subset of the suite's scenarios")
     p.add_argument("--seeds", type=int, default=3)
     p.add_argument("--out", type=Path, required=True)
-    p.add_argument("--no-supervisor", action="store_true", help="e2e agents without the safety supervisor")
-    p.add_argument("--supervisor-config", type=Path, default=None, metavar="FILE",
-                   help="YAML of SupervisorConfig fields that replace the defaults (configs/supervisor/)")
+    _add_supervisor_args(p)
     p.add_argument("--video-s", type=float, default=20.0, help="seconds of video per scenario (seed 0); 0: none")
     p.add_argument("--resume", action="store_true",
                    help="skip the episodes already in --out/runs for the same agent, checkpoint and options")
@@ -419,9 +423,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--every", type=float, default=0.5, help="print a row every this many s (0: every step); "
                    "steps braking harder than 2.5 m/s^2 are always printed")
     p.add_argument("--out", type=Path, default=None, help="write every step here (JSON)")
-    p.add_argument("--no-supervisor", action="store_true", help="the network alone")
-    p.add_argument("--supervisor-config", type=Path, default=None, metavar="FILE",
-                   help="YAML of SupervisorConfig fields that replace the defaults (configs/supervisor/)")
+    _add_supervisor_args(p)
     _add_backend_args(p)
     p.set_defaults(func=_cmd_trace)
 
