@@ -65,8 +65,9 @@ def format_trace(rows: list[dict], from_s: float = 0.0, every_s: float = 0.5) ->
     for r in rows:
         if r["t_s"] < from_s - 1e-9:
             continue
-        if r["t_s"] >= next_t - 1e-9 or (r["accel_mps2"] is not None and r["accel_mps2"] < -2.5):
+        due = r["t_s"] >= next_t - 1e-9
+        if due or (r["accel_mps2"] is not None and r["accel_mps2"] < -2.5):
             lines.append("| " + " | ".join(cell(r[k], f) for k, _, f in COLUMNS) + " |")
-            if r["t_s"] >= next_t - 1e-9:
-                next_t = r["t_s"] + every_s
+        if due:
+            next_t = r["t_s"] + every_s
     return "\n".join(lines)
