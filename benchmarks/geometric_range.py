@@ -5,12 +5,12 @@ labelled one, at the feature stride and finer.
         [--ids FIRST LAST] [--sub-stride 2] [--out rows.json]
 
 The e2e supervisor ranges the lead where its lifted mask meets the road
-(:func:`~fisheye_follow.agents.e2e.mask_ground_gap`). Per frame, that range is computed from four
+(:func:`~fisheye_follow.agents.mask_range.mask_ground_gap`). Per frame, that range is computed from four
 masks and compared with the labelled straight-line gap:
 
 - ``net cells``: the network's binarised mask at the feature stride (what the supervisor uses);
 - ``net sub``: the network's mask logits bilinearly upsampled to ``--sub-stride`` pixels, then
-  thresholded (:func:`~fisheye_follow.agents.e2e.upsampled_mask`, the supervisor's
+  thresholded (:func:`~fisheye_follow.agents.mask_range.upsampled_mask`, the supervisor's
   ``range_substride``: a finer range from the same network);
 - ``label cells`` / ``label sub``: the cells that are at least half lead, at those two strides (the
   geometry's own error: lens resolution, the clearance assumed under the lead's lowest edge).
@@ -27,7 +27,8 @@ import math
 import numpy as np
 from heldout_masks import mask_frames, network_and_episodes, parser, write_rows
 
-from fisheye_follow.agents.e2e import SupervisorConfig, mask_ground_gap, mask_ground_range, upsampled_mask
+from fisheye_follow.agents.e2e import SupervisorConfig
+from fisheye_follow.agents.mask_range import mask_ground_gap, mask_ground_range, upsampled_mask
 from fisheye_follow.data.episode_store import episode_id_of
 from fisheye_follow.model.train_data import lead_fraction
 from fisheye_follow.protocol import straight_gap_m

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 import torch
 
-from fisheye_follow.agents.e2e import E2EAgent, SupervisorConfig, mask_ground_range
+from fisheye_follow.agents.e2e import E2EAgent, SupervisorConfig
+from fisheye_follow.agents.mask_range import mask_ground_range
 from fisheye_follow.camera import default_rig
 from fisheye_follow.model.network import FollowNet
 from fisheye_follow.runtime.engine import EngineOutput
@@ -324,7 +325,7 @@ def test_the_finer_range_puts_a_lower_edge_between_two_feature_rows(tiny_config)
 
 
 def test_the_upsampled_mask_of_a_single_cell_is_its_own_pixels_and_stays_near_the_kept_cells():
-    from fisheye_follow.agents.e2e import upsampled_mask
+    from fisheye_follow.agents.mask_range import upsampled_mask
 
     keep = np.zeros((4, 5), bool)
     keep[1, 2] = True
@@ -342,7 +343,7 @@ def test_a_rate_weighted_by_row_spacing_does_not_read_a_jump_from_a_far_row_as_s
     """A lead read on a far row (spanning metres of road) for 0.5 s, then on a near row: the plain
     line fit reads metres per second of closing, the fit weighted by one over each row's spacing far
     less, and a steady lead on the near row reads no rate either way."""
-    from fisheye_follow.agents.e2e import row_step
+    from fisheye_follow.agents.mask_range import row_step
 
     def rate(weighted, seq):
         torch.manual_seed(0)

@@ -25,7 +25,6 @@ it (measured: a stopped lead at 3.9 m read as 5.4 m and 3 m/s); the geometric ra
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -35,6 +34,7 @@ from ..protocol import ACTUATOR_LIMITS, EGO_CAR, STANDING_MPS, straight_gap_m
 from ..runtime.engine import EngineOutput, StreamingEngine
 from ..sim.vehicle_dynamics import Command
 from .base import Observation
+from .mask_range import largest_blob, mask_ground_range, nearest_ground_cell, row_step, upsampled_mask
 
 
 @dataclass(frozen=True)
@@ -199,7 +199,7 @@ class E2EAgent:
         latches, and the command it gave."""
         out = self.last_output
         geo = self._geo_of[2] if self._geo_of[0] is out and out is not None else None
-        blob = _largest_blob(out.keep) if out is not None and out.keep is not None else None
+        blob = largest_blob(out.keep) if out is not None and out.keep is not None else None
         cell = None if blob is None or self._ground_x is None else nearest_ground_cell(blob, self._ground_x)
         return {"blob_cells": 0 if blob is None else int(blob.sum()),
                 "blob_cell": None if cell is None else [int(c) for c in cell],
@@ -355,76 +355,3 @@ def load_e2e_agent(checkpoint, name: str = "e2e", device="cpu", supervisor=True,
     dev = torch.device(device)
     amp = autocast_dtype("auto", dev) if dev.type == "cuda" else None
     return E2EAgent(net, name=name, device=device, amp_dtype=amp, supervisor=sup)
-
-
-def mask_ground_gap(keep: np.ndarray, ground_x: np.ndarray) -> float | None:
-    """The geometric gap (m, bumper to the lead's base, forward) of a mask ``keep`` ``(H, W)`` bool,
-    given the forward distance at which each of its cells' rays meets the road, ``ground_x``
-    (:func:`mask_ground_range`): the nearest such point of the mask's largest blob, ahead of the
-    bumper; None when it has none."""
-    cell = nearest_ground_cell(keep, ground_x)
-    return None if cell is None else float(ground_x[cell]) - EGO_CAR.front_bumper_x_m
-
-
-def nearest_ground_cell(keep: np.ndarray, ground_x: np.ndarray) -> tuple[int, int] | None:
-    """``(row, col)`` of the cell of ``keep``'s largest blob whose ray meets the road nearest ahead of the
-    bumper (see :func:`mask_ground_gap`); None when there is none."""
-    # a lead's base cannot be behind the ego's own bumper (a far-side cell of the 216-degree lens
-    # meets the road behind the car: one such stray cell read as a gap of -24 m and stopped the car)
-    hits = np.where(_largest_blob(keep) & (ground_x > EGO_CAR.front_bumper_x_m), ground_x, np.inf)
-    k = int(np.argmin(hits))  # NaN compares False above, so it is never chosen
-    return None if not np.isfinite(hits.flat[k]) else np.unravel_index(k, hits.shape)
-
-
-def row_step(ground_x: np.ndarray, cell: tuple[int, int]) -> float:
-    """Metres of road between ``cell``'s ground hit and that of the cell above it: the step of the
-    geometric range when a mask's lowest edge moves up a row (inf at the horizon)."""
-    r, c = cell
-    step = float(ground_x[r - 1, c] - ground_x[r, c]) if r > 0 else math.inf
-    return step if math.isfinite(step) and step > 0 else math.inf
-
-
-def upsampled_mask(mask_logits: np.ndarray, keep: np.ndarray, size_hw: tuple[int, int],
-                   threshold: float) -> np.ndarray:
-    """``(H, W)`` bool: the mask logits ``(Hf, Wf)`` bilinearly upsampled to ``size_hw`` (a whole
-    multiple) and binarised at the probability ``threshold``, within one cell of the kept cells
-    ``keep`` ``(Hf, Wf)`` (which leaves out cells outside the lens)."""
-    import cv2
-    from scipy import ndimage
-
-    (h, w), (hf, wf) = size_hw, keep.shape
-    up = cv2.resize(np.asarray(mask_logits, np.float32), (w, h), interpolation=cv2.INTER_LINEAR)
-    near = ndimage.binary_dilation(keep, structure=np.ones((3, 3), bool))
-    near = np.repeat(np.repeat(near, h // hf, axis=0), w // wf, axis=1)
-    return (up >= np.log(threshold / (1.0 - threshold))) & near
-
-
-def _largest_blob(keep: np.ndarray) -> np.ndarray:
-    """``(Hf, Wf)`` bool: the largest 8-connected group of kept cells (the lead; a mask also keeps
-    stray cells elsewhere in the image, which must not set the geometric range)."""
-    from scipy import ndimage
-
-    labels, n = ndimage.label(keep, structure=np.ones((3, 3), bool))
-    if n <= 1:
-        return keep
-    sizes = np.bincount(labels.ravel())[1:]
-    return labels == (int(np.argmax(sizes)) + 1)
-
-
-def mask_ground_range(cfg, clearance_m: float = 0.0, stride: int | None = None) -> np.ndarray | None:
-    """``(H / stride, W / stride)`` forward distance (m, ego frame) at which the ray of each cell of
-    the network's image (``stride`` pixels; the feature stride by default) meets the plane
-    ``clearance_m`` above the road (NaN for rays at or above the horizon, or outside the lens)."""
-    from ..camera.default import default_rig
-
-    w, h = cfg.image_size
-    rig = default_rig().resized(w, h)
-    rays, valid = rig.pixel_grid_rays_vehicle(stride or cfg.feature_stride)
-    rays = np.asarray(rays, np.float64)
-    cam = rig.mount.position_vehicle_m
-    with np.errstate(invalid="ignore", divide="ignore"):
-        t = -(cam[2] - clearance_m) / rays[..., 2]
-    x = cam[0] + t * rays[..., 0]
-    x[~np.asarray(valid, bool) | ~(rays[..., 2] < -1e-3)] = np.nan
-    return x
-
