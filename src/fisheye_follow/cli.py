@@ -213,12 +213,12 @@ def _cmd_trace(args) -> int:
     from .eval.supervisor_trace import format_trace, trace_episode
 
     _set_threads(args)
-    agent = make_agent("e2e", args.checkpoint, _supervisor(args), args.backend, _onnx_dir(args, "e2e"))
+    agent = make_agent(args.agent, args.checkpoint, _supervisor(args), args.backend, _onnx_dir(args, args.agent))
     rows = trace_episode(agent, args.scenario, args.seed, args.until)
     print(format_trace(rows, args.from_s, args.every))
     if args.out:
         args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(json.dumps({"scenario": args.scenario, "seed": args.seed,
+        args.out.write_text(json.dumps({"agent": args.agent, "scenario": args.scenario, "seed": args.seed,
                                         "checkpoint": str(args.checkpoint) if args.checkpoint else "shipped",
                                         "rows": rows}, default=float))
         print(f"trace: {args.out} ({len(rows)} steps)")
@@ -413,8 +413,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_backend_args(p)
     p.set_defaults(func=_cmd_evaluate)
 
-    p = sub.add_parser("trace", help="the e2e agent's supervisor step by step through one scenario, beside "
+    p = sub.add_parser("trace", help="a network agent's supervisor step by step through one scenario, beside "
                                      "the simulator's truth")
+    p.add_argument("--agent", choices=NETWORK_AGENTS, default="e2e")
     p.add_argument("--checkpoint", type=Path, default=None, help="default: the shipped network")
     p.add_argument("--scenario", required=True)
     p.add_argument("--seed", type=int, default=0)

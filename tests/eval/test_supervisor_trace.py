@@ -30,6 +30,9 @@ def test_the_trace_command_writes_a_row_per_step_until_the_stop_and_prints_the_t
     assert all(r["gap_used_m"] is None for r in json.loads(out.read_text())["rows"])
     assert main(base + ["--no-supervisor", "--supervisor-config", str(tmp_path / "x.yaml")]) == 2
     assert "contradict" in capsys.readouterr().err
+    # an ablation's agent checks its checkpoint as evaluate does
+    assert main(base + ["--agent", "no-mask", "--no-supervisor"]) == 2
+    assert "was trained with" in capsys.readouterr().err
 
 
 def test_the_printed_trace_samples_the_rows_and_keeps_every_hard_brake():
