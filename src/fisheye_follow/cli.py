@@ -184,6 +184,11 @@ def _supervisor(args):
     return dataclasses.replace(sup, enabled=not args.no_supervisor)
 
 
+def _checkpoint_label(args) -> str:
+    """``--checkpoint`` as results record it: its path, or ``shipped`` for the default network."""
+    return str(args.checkpoint) if args.checkpoint else "shipped"
+
+
 def _cmd_evaluate(args) -> int:
     from .agents.e2e import supervisor_changes
     from .eval.benchmark import SUITES, evaluate, make_agent
@@ -195,7 +200,7 @@ def _cmd_evaluate(args) -> int:
     onnx_dir = _onnx_dir(args, args.agent)
     sup = _supervisor(args)
     make_agent(args.agent, args.checkpoint, sup, args.backend, onnx_dir)  # fail early on a bad agent
-    identity = {"agent": args.agent, "checkpoint": str(args.checkpoint) if args.checkpoint else "shipped",
+    identity = {"agent": args.agent, "checkpoint": _checkpoint_label(args),
                 "supervisor": not args.no_supervisor, "backend": args.backend}
     if sup.enabled and supervisor_changes(sup):  # runs with the default supervisor keep their old identity
         identity["supervisor_config"] = supervisor_changes(sup)
@@ -219,7 +224,7 @@ def _cmd_trace(args) -> int:
     if args.out:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(json.dumps({"agent": args.agent, "scenario": args.scenario, "seed": args.seed,
-                                        "checkpoint": str(args.checkpoint) if args.checkpoint else "shipped",
+                                        "checkpoint": _checkpoint_label(args),
                                         "rows": rows}, default=float))
         print(f"trace: {args.out} ({len(rows)} steps)")
     return 0
