@@ -74,6 +74,7 @@ def _cmd_generate(args) -> int:
     cfg = GenerateConfig(frames=args.frames, frames_per_episode=args.frames_per_episode, seed=args.seed,
                          image_size=tuple(args.size) if args.size else _default_size(),
                          first_episode=args.first_episode, gap_offset_std_m=args.gap_offset_std,
+                         gap_offset_mean_m=args.gap_offset_mean,
                          quiet_gap_m=args.quiet_gap, test_fraction=args.test_fraction,
                          policy_checkpoint=str(args.policy_checkpoint or ""), policy_onnx_dir=str(args.policy_onnx or ""),
                          stop_window_s=args.stop_window, require_tag=args.require_tag,
@@ -360,6 +361,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--first-episode", type=int, default=0, help="the first episode id (to add episodes to a dataset)")
     p.add_argument("--gap-offset-std", type=float, default=0.0,
                    help="gap DART: std (m) of the slow gap offset the perturbed expert holds; 0: off")
+    p.add_argument("--gap-offset-mean", type=float, default=0.0,
+                   help="far-gap DART: the mean (m) that offset reverts to, e.g. 8 to hold the lead 10-20 m "
+                        "ahead")
     p.add_argument("--quiet-gap", type=float, default=3.0, help="no perturbation below this gap (m)")
     p.add_argument("--test-fraction", type=float, default=0.1333,
                    help="share of episodes in the test split (0: all train, e.g. DAgger data added to a dataset)")

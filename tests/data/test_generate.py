@@ -113,6 +113,23 @@ def test_gap_dart_moves_the_gap_and_leaves_the_clean_labels():
     assert np.all(dart.gap_m > 0.5)
 
 
+def test_far_gap_dart_holds_the_lead_far_and_labels_the_catch_up():
+    base = dict(frames=150, frames_per_episode=150, image_size=(128, 96), seed=5, quiet_gap_m=2.0,
+                gap_offset_std_m=4.0)
+    zero_mean = generate_episode(GenerateConfig(**base), 201)
+    far = generate_episode(GenerateConfig(**base, gap_offset_mean_m=9.0), 201)
+    assert far.scenario == zero_mean.scenario
+    # the offset starts at 0 and settles around +9 m: the lead ends up well beyond 12 m
+    assert np.mean(zero_mean.gap_m > 12.0) == 0.0 and np.mean(far.gap_m > 12.0) > 0.3
+    assert np.median(far.gap_m[-50:]) > np.median(zero_mean.gap_m[-50:]) + 5.0
+    # the label is the clean expert's: where the lead is far ahead it plans to close up (its last
+    # waypoint is further than the constant-speed one), while the car executes the held-back command
+    far_frames = far.gap_m > 12.0
+    v = far.ego_speed_mps[far_frames]
+    assert np.mean(far.waypoints_ego[far_frames, -1, 0] > v * 3.0) > 0.8
+    assert np.mean(far.command_executed[far_frames, 0] < far.command_expert[far_frames, 0]) > 0.8
+
+
 def test_stop_window_records_the_approach_and_the_stop():
     from fisheye_follow.sim.scenario import build_world, random_scenario
     from fisheye_follow.data.generate import episode_seed, window_start_step

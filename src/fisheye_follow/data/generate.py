@@ -16,7 +16,9 @@ where ``offset`` is a slow OU process, so the perturbed car settles ``offset`` m
 (or closer to) the lead than the policy's gap before it drifts back. That puts the ego at the short
 and long gaps a learned follower reaches in closed loop, each frame labelled with the clean plan
 that recovers the policy's gap. It draws from its own random stream: a dataset without it is
-unchanged.
+unchanged. With ``gap_offset_mean_m`` > 0 the process reverts to that mean instead of 0 (far-gap
+DART): it starts at 0 and settles within a few correlation times, so an episode holds the drift
+back and then mostly a lead 10-20 m ahead, the range where a learned follower loses it.
 
 Late-start DART (``start_delay_max_s`` > 0): when the lead moves off while the ego stands, the
 perturbed car keeps its brake on for a delay drawn from U(0, ``start_delay_max_s``) s before the
@@ -72,6 +74,7 @@ class GenerateConfig:
     first_episode: int = 0  # episode ids first_episode, first_episode + 1, ... (to add to a dataset)
     gap_offset_std_m: float = 0.0  # gap DART: OU std of the gap offset the perturbed car holds (0: off)
     gap_offset_tau_s: float = 3.0  # its correlation time
+    gap_offset_mean_m: float = 0.0  # far-gap DART: the mean the offset reverts to (0: a zero-mean offset)
     quiet_gap_m: float = 3.0  # no perturbation below this gap
     policy_checkpoint: str = ""  # DAgger: this network drives (no supervisor), the expert labels (empty: off)
     policy_onnx_dir: str = ""  # run it on onnxruntime from this export (empty: PyTorch)
@@ -228,8 +231,8 @@ def _drive_and_record(cfg: GenerateConfig, episode_id: int, seed: int) -> Episod
         else:
             quiet = expert.last_safety_brake or info.gap_m < cfg.quiet_gap_m or sim.steps < warmup
             delta = np.zeros(2) if quiet else noise.sample()
-            if cfg.gap_offset_std_m > 0:
-                gap_offset = (a_gap * gap_offset
+            if cfg.gap_offset_std_m > 0 or cfg.gap_offset_mean_m != 0:
+                gap_offset = (cfg.gap_offset_mean_m + a_gap * (gap_offset - cfg.gap_offset_mean_m)
                               + math.sqrt(1 - a_gap * a_gap) * cfg.gap_offset_std_m * gap_rng.standard_normal())
                 if not quiet:
                     delta = delta + np.array([-k_gap * gap_offset, 0.0])
