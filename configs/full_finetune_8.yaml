@@ -1,0 +1,26 @@
+# The whole network fine-tuned on far leads (session 13): configs/full_finetune_6.yaml's recipe
+# (the shipped checkpoint, every module trained, lr 3e-4, lead cells weigh 2.5 in the mask BCE),
+# on data/ds_v12 = ds_v10 + 100 far-gap DART episodes (`generate --gap-offset-mean`: the expert is
+# held about 9 m (random scenarios) or 7 m (junction stops) beyond its policy's gap, 60 random scenarios and 40 junction stops with late starts).
+# Open loop, the shipped network and full6 read a lead beyond 12 m 8-9 m off; only 3.4 % of
+# ds_v9's training frames had it that far. Only the data differs from full6.
+model:
+  image_size: [256, 160]
+  feature_stride: 4
+  feature_channels: 64
+  sampler: dynamic
+  planner_ego_motion: true
+train:
+  init_from: src/fisheye_follow/model/data/follownet_cpu.pt
+  steps: 600
+  warmup_steps: 50
+  eval_every: 600
+  checkpoint_every: 50
+  gt_mask_steps: 0
+  batch_clips: 2
+  clip_current: 6
+  lr: 0.0003
+  mask_pos_weight: 2.5
+  speed_augment_std_mps: 1.2
+  speed_augment_prob: 0.6
+  workers: 2
