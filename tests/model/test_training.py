@@ -171,6 +171,24 @@ def test_init_from_and_train_only_train_just_the_named_parts(tiny_dataset, tiny_
         train(tiny_config(steps=1, train_only=["nothing"]), tiny_dataset, tmp_path / "bad", progress=False)
 
 
+def test_freeze_bn_stats_trains_every_weight_and_keeps_every_running_statistic(tiny_dataset, tiny_config, tmp_path):
+    train(tiny_config(steps=2), tiny_dataset, tmp_path / "stage1", progress=False)
+    src = tmp_path / "stage1" / "checkpoint.pt"
+    for freeze, run in ((True, "frozen"), (False, "free")):
+        train(tiny_config(steps=3, init_from=str(src), freeze_bn_stats=freeze), tiny_dataset, tmp_path / run,
+              progress=False)
+    sa = load_checkpoint(src)[0].state_dict()
+    frozen, free = (load_checkpoint(tmp_path / r / "checkpoint.pt")[0].state_dict() for r in ("frozen", "free"))
+    stats = [k for k in sa if k.endswith(("running_mean", "running_var"))]
+    assert stats and any(k.startswith("backbone.") for k in stats)
+    assert all(torch.equal(sa[k], frozen[k]) for k in stats)
+    assert not all(torch.equal(sa[k], free[k]) for k in stats)  # without it training moves them
+    # the BatchNorm scales and the convolutions still train
+    bn_weights = [k[: -len("running_mean")] + "weight" for k in stats if k.endswith("running_mean")]
+    assert any(not torch.equal(sa[k], frozen[k]) for k in bn_weights)
+    assert any(not torch.equal(sa[k], frozen[k]) for k in sa if k.startswith("backbone.") and k.endswith("conv.weight"))
+
+
 def test_released_weights_are_fp16_and_load_back_within_rounding(tiny_dataset, tiny_config, tmp_path, capsys):
     from fisheye_follow.cli import main
 

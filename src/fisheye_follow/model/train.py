@@ -289,6 +289,8 @@ def train(config_path_or_cfg, data_root, out_dir, resume: bool = False, progress
     seed_everything(cfg.train.seed)
     net = build_model(cfg, device)
     frozen = _init_and_freeze(net, cfg, resume)
+    if cfg.train.freeze_bn_stats:
+        frozen = frozen + [m for m in net.modules() if isinstance(m, torch.nn.modules.batchnorm._BatchNorm)]
     data = ClipTrainingSet(data_root, cfg, "train", seed=cfg.train.seed)
     backbone = [p for n, p in net.named_parameters() if n.startswith("backbone.") and p.requires_grad]
     rest = [p for n, p in net.named_parameters() if not n.startswith("backbone.") and p.requires_grad]
@@ -320,7 +322,7 @@ def train(config_path_or_cfg, data_root, out_dir, resume: bool = False, progress
     try:
         while step < total_steps:
             net.train()
-            for m in frozen:  # frozen parts keep their batch-norm statistics
+            for m in frozen:  # frozen parts (and with freeze_bn_stats every BatchNorm) keep their statistics
                 m.eval()
             batch = to_device(pool.get(step), device)
             loss, terms, _, _ = forward_batch(runner, batch, cfg, gt_mask_probability(step, cfg), amp_dtype, step)
