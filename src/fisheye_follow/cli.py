@@ -362,8 +362,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--gap-offset-std", type=float, default=0.0,
                    help="gap DART: std (m) of the slow gap offset the perturbed expert holds; 0: off")
     p.add_argument("--gap-offset-mean", type=float, default=0.0,
-                   help="far-gap DART: the mean (m) that offset reverts to, e.g. 8 to hold the lead 10-20 m "
-                        "ahead")
+                   help="far-gap DART: the mean (m) that offset reverts to, e.g. 9 to hold the lead 10-20 m ahead")
     p.add_argument("--quiet-gap", type=float, default=3.0, help="no perturbation below this gap (m)")
     p.add_argument("--test-fraction", type=float, default=0.1333,
                    help="share of episodes in the test split (0: all train, e.g. DAgger data added to a dataset)")

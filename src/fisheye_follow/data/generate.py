@@ -16,8 +16,8 @@ where ``offset`` is a slow OU process, so the perturbed car settles ``offset`` m
 (or closer to) the lead than the policy's gap before it drifts back. That puts the ego at the short
 and long gaps a learned follower reaches in closed loop, each frame labelled with the clean plan
 that recovers the policy's gap. It draws from its own random stream: a dataset without it is
-unchanged. With ``gap_offset_mean_m`` > 0 the process reverts to that mean instead of 0 (far-gap
-DART): it starts at 0 and settles within a few correlation times, so an episode holds the drift
+unchanged. With a non-zero ``gap_offset_mean_m`` the process reverts to that mean instead of 0
+(far-gap DART, a positive mean): it starts at 0 and settles within a few correlation times, so an episode holds the drift
 back and then mostly a lead 10-20 m ahead, the range where a learned follower loses it.
 
 Late-start DART (``start_delay_max_s`` > 0): when the lead moves off while the ego stands, the
