@@ -17,8 +17,9 @@ where ``offset`` is a slow OU process, so the perturbed car settles ``offset`` m
 and long gaps a learned follower reaches in closed loop, each frame labelled with the clean plan
 that recovers the policy's gap. It draws from its own random stream: a dataset without it is
 unchanged. With a non-zero ``gap_offset_mean_m`` the process reverts to that mean instead of 0
-(far-gap DART, a positive mean): it starts at 0 and settles within a few correlation times, so an episode holds the drift
-back and then mostly a lead 10-20 m ahead, the range where a learned follower loses it.
+(far-gap DART, a positive mean): it starts at 0 and settles within a few correlation times, so an
+episode holds the drift back and then mostly a lead 10-20 m ahead, the range where a learned
+follower loses it.
 
 Late-start DART (``start_delay_max_s`` > 0): when the lead moves off while the ego stands, the
 perturbed car keeps its brake on for a delay drawn from U(0, ``start_delay_max_s``) s before the
