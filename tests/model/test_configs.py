@@ -32,6 +32,9 @@ def test_config_errors_are_clear(tmp_path):
         config_from_dict({"train": {"lr": "fast"}})
     with pytest.raises(FisheyeFollowError, match="not found"):
         load_config(tmp_path / "nope.yaml")
+    with pytest.raises(FisheyeFollowError, match="freeze_bn_stats .* needs train.init_from"):
+        config_from_dict({"train": {"freeze_bn_stats": True}})
+    assert config_from_dict({"train": {"freeze_bn_stats": True, "init_from": "a.pt"}}).train.freeze_bn_stats
 
 
 # what each fine-tuned ablation may change with respect to the control run of the same recipe

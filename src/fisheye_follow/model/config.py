@@ -129,6 +129,9 @@ def config_from_dict(data: dict, where: str = "config") -> Config:
     w, h = cfg.model.image_size
     if w % 32 or h % 32:
         raise FisheyeFollowError(f"{where}:model.image_size {w}x{h}: both must be multiples of 32")
+    if cfg.train.freeze_bn_stats and not cfg.train.init_from:
+        raise FisheyeFollowError(f"{where}:train.freeze_bn_stats keeps the loaded BatchNorm statistics; "
+                                 "it needs train.init_from (from scratch they would stay at their initial values)")
     return cfg
 
 
