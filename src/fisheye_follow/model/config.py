@@ -58,7 +58,8 @@ class TrainConfig:
     init_from: str = ""  # start from this checkpoint's weights (new parameters keep their initialisation)
     train_only: tuple = ()  # parameter-name prefixes to train; the rest is frozen (empty: train all)
     freeze_bn_stats: bool = False  # every BatchNorm normalises with its running statistics, which stay as
-    # loaded (its scale and shift still train): for fine-tunes on small batches of correlated frames
+    # loaded (its scale and shift still train): for fine-tunes (needs init_from) on small batches of
+    # correlated frames
     weight_decay: float = 1e-4
     warmup_steps: int = 100
     grad_clip: float = 5.0
