@@ -98,9 +98,9 @@ def test_a_bad_supervisor_config_file_is_an_error(tmp_path, text, match):
 def test_the_shipped_supervisor_configs_load():
     from pathlib import Path
 
-    from fisheye_follow.agents.e2e import load_supervisor_config
+    from fisheye_follow.agents.e2e import load_supervisor_config, supervisor_changes
 
     files = sorted((Path(__file__).parents[2] / "configs" / "supervisor").glob("*.yaml"))
     assert files
-    for f in files:
-        assert load_supervisor_config(f).headway_gap_m > 2.0
+    for f in files:  # each one changes something (a file that matched the defaults would measure nothing)
+        assert supervisor_changes(load_supervisor_config(f)), f.name
