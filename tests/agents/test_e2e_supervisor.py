@@ -8,6 +8,7 @@ from fisheye_follow.agents.e2e import E2EAgent, SupervisorConfig
 from fisheye_follow.agents.mask_range import mask_ground_range
 from fisheye_follow.camera import default_rig
 from fisheye_follow.model.network import FollowNet
+from fisheye_follow.protocol import straight_gap_m
 from fisheye_follow.runtime.engine import EngineOutput
 from fisheye_follow.sim.vehicle_dynamics import Command
 
@@ -365,3 +366,32 @@ def test_a_rate_weighted_by_row_spacing_does_not_read_a_jump_from_a_far_row_as_s
     assert rate(False, seq) < -5.0
     assert rate(False, seq) < 2 * rate(True, seq) < 0.0
     assert rate(True, [near] * 16) == pytest.approx(0.0, abs=1e-9)
+
+
+def test_a_geometric_range_far_nearer_than_the_network_lead_is_left_out_when_asked(tiny_config):
+    col_of = lambda agent: agent._ground_x[:, agent._ground_x.shape[1] // 2]
+    cruise = Command(accel_mps2=0.5, steer_rad=0.0)
+
+    def last_cmd(fraction):
+        torch.manual_seed(0)
+        agent = E2EAgent(FollowNet(tiny_config().model, default_rig()),
+                         supervisor=SupervisorConfig(geometric_agree_fraction=fraction))
+        rows = np.flatnonzero(np.isfinite(col_of(agent)))
+        for k in range(10):  # the lead far ahead, the network and the geometric range agree
+            agent._guard(cruise, _out(agent, rows[0], lead_x=12.0), v=4.0, t_s=0.05 * k)
+        # a blob at the bottom of the image (a pedestrian beside the car) while the network still
+        # sees its lead 12 m ahead
+        cmd = agent._guard(cruise, _out(agent, rows[-1], lead_x=12.0), v=4.0, t_s=0.5)
+        return agent, cmd
+
+    agent, cmd = last_cmd(0.5)
+    assert cmd.accel_mps2 == 0.5 and agent.last_gap_m > 7.0  # the network's gap
+    agent, cmd = last_cmd(0.0)  # the default: the geometric range wins, and the car brakes
+    assert cmd.accel_mps2 <= -1.0 and agent.last_gap_m < 2.0
+    # a share below the two's ratio keeps the geometric range
+    ratio = agent._geo_of[2] / straight_gap_m(12.0, 0.0)
+    assert 0.0 < ratio < 0.5
+    agent, _ = last_cmd(0.9 * ratio)
+    assert agent.last_gap_m < 2.0
+    agent, _ = last_cmd(1.1 * ratio)
+    assert agent.last_gap_m > 7.0
