@@ -395,3 +395,20 @@ def test_a_geometric_range_far_nearer_than_the_network_lead_is_left_out_when_ask
     assert agent.last_gap_m < 2.0
     agent, _ = last_cmd(1.1 * ratio)
     assert agent.last_gap_m > 7.0
+
+
+def test_a_geometric_range_that_closes_in_step_by_step_is_kept_while_the_network_reads_far(tiny_config):
+    # the shipped network read a lead 1-3 m ahead as 6-8 m: the range that shrank to it row by row
+    # must stay in use, since each reading agrees with the gap used a step before
+    torch.manual_seed(0)
+    agent = E2EAgent(FollowNet(tiny_config().model, default_rig()),
+                     supervisor=SupervisorConfig(geometric_agree_fraction=0.5))
+    col = agent._ground_x[:, agent._ground_x.shape[1] // 2]
+    rows = [r for r in np.flatnonzero(np.isfinite(col))[::-1] if 0.8 < col[r] - 3.6 < 6.5][::-1]
+    assert len(rows) >= 3
+    cruise = Command(accel_mps2=0.5, steer_rad=0.0)
+    seq = [r for r in rows for _ in range(3)]
+    for i, r in enumerate(seq):
+        agent._guard(cruise, _out(agent, r, lead_x=11.0), v=2.0, t_s=0.05 * i)
+        assert agent.last_gap_m == pytest.approx(agent._geo_of[2], abs=1e-9)
+    assert agent.last_gap_m < 0.5 * straight_gap_m(11.0, 0.0)  # the network reads it twice as far

@@ -21,8 +21,9 @@ the network's gap and that of the geometric range (lines fitted over the last
 ``range_rate_window_s``; the geometric range only within ``geometric_max_m``). The
 network's metric estimates degrade when the lead comes closer than the training data ever had
 it (measured: a stopped lead at 3.9 m read as 5.4 m and 3 m/s); the geometric range does not.
-With ``geometric_agree_fraction`` set, a geometric range that is less than that share of the
-network's gap is taken for something else the mask lifted (a pedestrian, a zebra crossing) and left out.
+With ``geometric_agree_fraction`` set, a geometric range that is less than that share of both the
+network's gap and the gap used a step before is taken for something else the mask lifted (a
+pedestrian, a zebra crossing) and left out.
 """
 
 from __future__ import annotations
@@ -71,8 +72,10 @@ class SupervisorConfig:
     geometric_max_m: float = 8.0  # the geometric range is used up to here: farther, a feature row spans
     # metres of road and its rate is noise (it braked a car that was 9 m too far behind)
     geometric_agree_fraction: float = 0.0  # >0: the geometric range is used only when it is at least this
-    # share of the network's gap (a blob far nearer than the network's lead is not the lead: a pedestrian
-    # beside the car, a zebra crossing lifted at dusk, each stopped a car 9-14 m behind); 0: always used
+    # share of both the network's gap and the gap used a step before (a blob that appears far nearer than
+    # the lead is not the lead: a pedestrian beside the car, a zebra crossing at dusk, each stopped a car
+    # 9-14 m behind). The gap used before keeps a real lead that closes in: a network that reads a close
+    # lead metres too far (the shipped one read 6-8 m at 1-3 m) would otherwise have it left out; 0: always used
     range_substride: int = 0  # >0: range on the mask logits bilinearly upsampled to cells of this many
     # pixels (the rows of the feature stride are 1.8 m apart at 4-6 m); 0: on the feature cells
     range_rate_weighted: bool = False  # the geometric range's line fit weighs each reading by one over the
@@ -275,8 +278,9 @@ class E2EAgent:
         if rate is not None:
             closing = max(closing, -rate)
         geo = self._geometric_gap(out, t_s)
-        if geo is not None and geo < self.sup.geometric_agree_fraction * gap:
-            geo = None  # not the lead's base: the network sees its lead more than 1 / fraction times farther
+        before = gap if self.last_gap_m is None else min(gap, self.last_gap_m)
+        if geo is not None and geo < self.sup.geometric_agree_fraction * before:
+            geo = None  # not the lead's base: it jumped nearer than the network's lead and the last gap
         if geo is not None and geo < self.sup.geometric_max_m:
             gap = min(gap, geo)
             closing = max(closing, -self._range_rate)
