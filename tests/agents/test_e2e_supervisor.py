@@ -369,14 +369,13 @@ def test_a_rate_weighted_by_row_spacing_does_not_read_a_jump_from_a_far_row_as_s
 
 
 def test_a_geometric_range_far_nearer_than_the_network_lead_is_left_out_when_asked(tiny_config):
-    col_of = lambda agent: agent._ground_x[:, agent._ground_x.shape[1] // 2]
     cruise = Command(accel_mps2=0.5, steer_rad=0.0)
 
     def last_cmd(fraction):
         torch.manual_seed(0)
         agent = E2EAgent(FollowNet(tiny_config().model, default_rig()),
                          supervisor=SupervisorConfig(geometric_agree_fraction=fraction))
-        rows = np.flatnonzero(np.isfinite(col_of(agent)))
+        rows = np.flatnonzero(np.isfinite(agent._ground_x[:, agent._ground_x.shape[1] // 2]))
         for k in range(10):  # the lead far ahead, the network and the geometric range agree
             agent._guard(cruise, _out(agent, rows[0], lead_x=12.0), v=4.0, t_s=0.05 * k)
         # a blob at the bottom of the image (a pedestrian beside the car) while the network still
@@ -404,7 +403,7 @@ def test_a_geometric_range_that_closes_in_step_by_step_is_kept_while_the_network
     agent = E2EAgent(FollowNet(tiny_config().model, default_rig()),
                      supervisor=SupervisorConfig(geometric_agree_fraction=0.5))
     col = agent._ground_x[:, agent._ground_x.shape[1] // 2]
-    rows = [r for r in np.flatnonzero(np.isfinite(col))[::-1] if 0.8 < col[r] - 3.6 < 6.5][::-1]
+    rows = [r for r in np.flatnonzero(np.isfinite(col)) if 0.8 < col[r] - 3.6 < 6.5]  # far to near
     assert len(rows) >= 3
     cruise = Command(accel_mps2=0.5, steer_rad=0.0)
     seq = [r for r in rows for _ in range(3)]
