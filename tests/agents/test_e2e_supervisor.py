@@ -24,9 +24,10 @@ def test_ground_range_grows_towards_the_horizon_and_is_nan_above_it(tiny_config)
     assert np.all(raised[np.isfinite(col)] < below)  # the plane under the bumper is met sooner
 
 
-def _agent(tiny_config):
+def _agent(tiny_config, **supervisor):
+    """An agent on a seeded tiny network, with these supervisor fields (the rest the defaults)."""
     torch.manual_seed(0)
-    return E2EAgent(FollowNet(tiny_config().model, default_rig()), supervisor=SupervisorConfig())
+    return E2EAgent(FollowNet(tiny_config().model, default_rig()), supervisor=SupervisorConfig(**supervisor))
 
 
 def _out(agent, row, lead_x=12.0, lead_v=4.0, cells=1):
@@ -308,8 +309,7 @@ def test_the_finer_range_puts_a_lower_edge_between_two_feature_rows(tiny_config)
     """With ``range_substride`` the range comes from the mask logits upsampled: a lead whose logits
     are high on one row and a little below the threshold on the row under it has its lowest edge
     between the two rows, nearer than the row it was kept on, farther than the row under it."""
-    torch.manual_seed(0)
-    agent = E2EAgent(FollowNet(tiny_config().model, default_rig()), supervisor=SupervisorConfig(range_substride=2))
+    agent = _agent(tiny_config, range_substride=2)
     col = agent._ground_x[:, agent._ground_x.shape[1] // 2]
     row = np.flatnonzero(np.isfinite(col) & (col - 3.6 > 3.0))[-1]  # the nearest row at least 3 m out
     out = _out(agent, row, cells=3)
@@ -347,9 +347,7 @@ def test_a_rate_weighted_by_row_spacing_does_not_read_a_jump_from_a_far_row_as_s
     from fisheye_follow.agents.mask_range import row_step
 
     def rate(weighted, seq):
-        torch.manual_seed(0)
-        agent = E2EAgent(FollowNet(tiny_config().model, default_rig()),
-                         supervisor=SupervisorConfig(range_rate_weighted=weighted))
+        agent = _agent(tiny_config, range_rate_weighted=weighted)
         for i, r in enumerate(seq):
             agent._geometric_gap(_out(agent, r), 0.05 * i)
         return agent._range_rate
@@ -372,9 +370,7 @@ def test_a_geometric_range_far_nearer_than_the_network_lead_is_left_out_when_ask
     cruise = Command(accel_mps2=0.5, steer_rad=0.0)
 
     def last_cmd(fraction):
-        torch.manual_seed(0)
-        agent = E2EAgent(FollowNet(tiny_config().model, default_rig()),
-                         supervisor=SupervisorConfig(geometric_agree_fraction=fraction))
+        agent = _agent(tiny_config, geometric_agree_fraction=fraction)
         rows = np.flatnonzero(np.isfinite(agent._ground_x[:, agent._ground_x.shape[1] // 2]))
         for k in range(10):  # the lead far ahead, the network and the geometric range agree
             agent._guard(cruise, _out(agent, rows[0], lead_x=12.0), v=4.0, t_s=0.05 * k)
@@ -399,9 +395,7 @@ def test_a_geometric_range_far_nearer_than_the_network_lead_is_left_out_when_ask
 def test_a_geometric_range_that_closes_in_step_by_step_is_kept_while_the_network_reads_far(tiny_config):
     # the shipped network read a lead 1-3 m ahead as 6-8 m: the range that shrank to it row by row
     # must stay in use, since each reading agrees with the gap used a step before
-    torch.manual_seed(0)
-    agent = E2EAgent(FollowNet(tiny_config().model, default_rig()),
-                     supervisor=SupervisorConfig(geometric_agree_fraction=0.5))
+    agent = _agent(tiny_config, geometric_agree_fraction=0.5)
     col = agent._ground_x[:, agent._ground_x.shape[1] // 2]
     rows = [r for r in np.flatnonzero(np.isfinite(col)) if 0.8 < col[r] - 3.6 < 6.5]  # far to near
     assert len(rows) >= 3
