@@ -174,15 +174,16 @@ def _onnx_dir(args, agent: str):
 
 
 def _supervisor(args):
-    """The e2e agents' supervisor: ``--supervisor-config FILE`` over the defaults, off with ``--no-supervisor``."""
-    import dataclasses
-
-    from .agents.e2e import SupervisorConfig, load_supervisor_config
+    """The network agents' supervisor, as :func:`~fisheye_follow.agents.e2e.supervisor_config` takes
+    it: the checkpoint's own settings (True), off with ``--no-supervisor``, or the fields of
+    ``--supervisor-config FILE`` over the checkpoint's settings."""
+    from .agents.e2e import read_supervisor_fields
 
     if args.supervisor_config is not None and args.no_supervisor:
         raise FisheyeFollowError("--supervisor-config and --no-supervisor contradict each other: pick one")
-    sup = load_supervisor_config(args.supervisor_config) if args.supervisor_config is not None else SupervisorConfig()
-    return dataclasses.replace(sup, enabled=not args.no_supervisor)
+    if args.supervisor_config is not None:
+        return read_supervisor_fields(args.supervisor_config)
+    return not args.no_supervisor
 
 
 def _checkpoint_label(args) -> str:
@@ -200,11 +201,12 @@ def _cmd_evaluate(args) -> int:
     _set_threads(args)
     onnx_dir = _onnx_dir(args, args.agent)
     sup = _supervisor(args)
-    make_agent(args.agent, args.checkpoint, sup, args.backend, onnx_dir)  # fail early on a bad agent
+    probe = make_agent(args.agent, args.checkpoint, sup, args.backend, onnx_dir)  # fail early on a bad agent
     identity = {"agent": args.agent, "checkpoint": _checkpoint_label(args),
                 "supervisor": not args.no_supervisor, "backend": args.backend}
-    if sup.enabled and supervisor_changes(sup):  # runs with the default supervisor keep their old identity
-        identity["supervisor_config"] = supervisor_changes(sup)
+    changes = supervisor_changes(probe.sup) if getattr(probe, "sup", None) and probe.sup.enabled else {}
+    if changes:  # runs with the default supervisor keep their old identity
+        identity["supervisor_config"] = changes
     result = evaluate(lambda: make_agent(args.agent, args.checkpoint, sup, args.backend, onnx_dir),
                       scenarios, args.seeds, args.out, video_s=args.video_s, identity=identity, resume=args.resume)
     print((Path(args.out) / "tables.md").read_text())
@@ -254,10 +256,13 @@ def _cmd_open_loop(args) -> int:
 
 
 def _cmd_release(args) -> int:
+    from .agents.e2e import load_supervisor_config, supervisor_changes
     from .model.train import release_weights
 
-    out = release_weights(args.checkpoint, args.out)
-    print(f"{out}: {out.stat().st_size / 2**20:.1f} MiB (fp16 weights, config, step)")
+    sup = {} if args.supervisor_config is None else supervisor_changes(load_supervisor_config(args.supervisor_config))
+    out = release_weights(args.checkpoint, args.out, supervisor=sup)
+    print(f"{out}: {out.stat().st_size / 2**20:.1f} MiB (fp16 weights, config, step"
+          + (f"; supervisor {sup})" if sup else ")"))
     return 0
 
 
@@ -315,7 +320,8 @@ def _add_backend_args(p) -> None:
 def _add_supervisor_args(p) -> None:
     p.add_argument("--no-supervisor", action="store_true", help="e2e agents without the safety supervisor")
     p.add_argument("--supervisor-config", type=Path, default=None, metavar="FILE",
-                   help="YAML of SupervisorConfig fields that replace the defaults (configs/supervisor/)")
+                   help="YAML of SupervisorConfig fields that replace the checkpoint's own settings (the defaults, "
+                        "unless the checkpoint was released with others; configs/supervisor/)")
 
 
 def _set_threads(args) -> None:
@@ -449,6 +455,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("release", help="a checkpoint's weights as fp16 without optimiser state (the shipped file)")
     p.add_argument("--checkpoint", type=Path, required=True)
     p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--supervisor-config", type=Path, default=None, metavar="FILE",
+                   help="YAML of SupervisorConfig fields the network was measured with: recorded in the file, "
+                        "agents built on it use them (configs/supervisor/)")
     p.set_defaults(func=_cmd_release)
 
     p = sub.add_parser("compare", help="several benchmark runs (evaluate --out DIRs) in one table and page")

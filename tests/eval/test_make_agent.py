@@ -104,3 +104,55 @@ def test_the_shipped_supervisor_configs_load():
     assert files
     for f in files:  # each one changes something (a file that matched the defaults would measure nothing)
         assert supervisor_changes(load_supervisor_config(f)), f.name
+
+
+def test_a_released_checkpoint_carries_the_supervisor_it_was_measured_with(tmp_path, capsys):
+    """``release --supervisor-config`` records the fields; agents built on the file run with them,
+    ``--supervisor-config`` replaces single fields of them, ``--no-supervisor`` turns it off, and a
+    checkpoint that records none gets the defaults."""
+    from fisheye_follow.agents.e2e import SupervisorConfig, checkpoint_supervisor
+    from fisheye_follow.cli import main
+
+    ckpt = _checkpoint(tmp_path)
+    cfg = tmp_path / "sup.yaml"
+    cfg.write_text("gap_growth_mps: 3.0\ngeometric_agree_fraction: 0.5\n")
+    released = tmp_path / "released.pt"
+    assert main(["release", "--checkpoint", str(ckpt), "--out", str(released), "--supervisor-config", str(cfg)]) == 0
+    assert "supervisor {'gap_growth_mps': 3.0, 'geometric_agree_fraction': 0.5}" in capsys.readouterr().out
+    assert checkpoint_supervisor(ckpt) == SupervisorConfig()
+    own = checkpoint_supervisor(released)
+    assert (own.gap_growth_mps, own.geometric_agree_fraction, own.min_gap_m) == (3.0, 0.5, 2.0)
+
+    assert make_agent("e2e", released).sup == own
+    assert make_agent("multi-stage", released).sup == own
+    assert not make_agent("e2e", released, supervisor=False).sup.enabled
+    over = make_agent("e2e", released, supervisor={"headway_gap_m": 4.0}).sup
+    assert (over.headway_gap_m, over.gap_growth_mps, over.geometric_agree_fraction) == (4.0, 3.0, 0.5)
+    assert make_agent("e2e", released, supervisor=SupervisorConfig()).sup == SupervisorConfig()
+
+
+def test_evaluate_names_a_released_checkpoints_supervisor_in_the_run_identity(monkeypatch, tmp_path):
+    """Resumed runs must not mix a checkpoint run with its own supervisor and one with the defaults."""
+    import fisheye_follow.eval.benchmark as bench
+    from fisheye_follow.cli import main
+    from fisheye_follow.model.train import release_weights
+
+    released = release_weights(_checkpoint(tmp_path), tmp_path / "released.pt", supervisor={"gap_growth_mps": 3.0})
+    seen = {}
+
+    def fake_evaluate(make, scenarios, seeds, out, **kw):
+        seen.update(sup=make().sup, identity=kw["identity"])
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "tables.md").write_text("| t |\n")
+        return {"runs": [{"collision": None}]}
+
+    monkeypatch.setattr(bench, "evaluate", fake_evaluate)
+    base = ["evaluate", "--agent", "e2e", "--checkpoint", str(released), "--out", str(tmp_path / "e")]
+    assert main(base) == 0
+    assert seen["sup"].gap_growth_mps == 3.0 and seen["identity"]["supervisor_config"] == {"gap_growth_mps": 3.0}
+    cfg = tmp_path / "sup.yaml"
+    cfg.write_text("headway_gap_m: 4\n")
+    assert main(base + ["--supervisor-config", str(cfg)]) == 0
+    assert seen["identity"]["supervisor_config"] == {"gap_growth_mps": 3.0, "headway_gap_m": 4.0}
+    assert main(base + ["--no-supervisor"]) == 0
+    assert "supervisor_config" not in seen["identity"] and not seen["sup"].enabled

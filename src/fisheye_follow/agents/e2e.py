@@ -82,14 +82,47 @@ class SupervisorConfig:
     # spacing of its row (a far row spans metres of road: a jump from it to a near row is not a speed)
 
 
-def supervisor_config(supervisor) -> "SupervisorConfig":
-    """``supervisor``: a :class:`SupervisorConfig`, or a bool (the defaults, on or off)."""
-    return supervisor if isinstance(supervisor, SupervisorConfig) else SupervisorConfig(enabled=bool(supervisor))
+def supervisor_config(supervisor, checkpoint=None) -> "SupervisorConfig":
+    """The supervisor an agent runs with. ``supervisor``: a :class:`SupervisorConfig` (as it is);
+    ``False`` (off); ``True`` (the settings ``checkpoint`` was released with, see
+    :func:`checkpoint_supervisor`; the defaults without a checkpoint); or a mapping of fields that
+    replace those settings (e.g. from :func:`read_supervisor_fields`)."""
+    from dataclasses import replace
+
+    if isinstance(supervisor, SupervisorConfig):
+        return supervisor
+    if supervisor is False:
+        return SupervisorConfig(enabled=False)
+    base = checkpoint_supervisor(checkpoint) if checkpoint is not None else SupervisorConfig()
+    return base if supervisor is True else replace(base, **supervisor)
 
 
-def load_supervisor_config(path) -> SupervisorConfig:
-    """A YAML mapping of :class:`SupervisorConfig` fields (the others keep their defaults), e.g.
-    ``headway_gap_m: 4.0``; unknown fields and non-numbers are errors."""
+def _supervisor_fields(data, where: str) -> dict:
+    """``data`` checked as a mapping of :class:`SupervisorConfig` fields (``enabled`` aside), each
+    of its field's type; errors name ``where``."""
+    from ..errors import FisheyeFollowError
+
+    names = {f.name for f in fields(SupervisorConfig)} - {"enabled"}
+    if not isinstance(data, dict) or set(data) - names:
+        raise FisheyeFollowError(f"supervisor config {where}: expected a mapping of {sorted(names)}; "
+                                 f"unknown: {sorted(set(data) - names) if isinstance(data, dict) else data!r}")
+    out = {}
+    for k, v in data.items():
+        kind = type(getattr(SupervisorConfig(), k))
+        if kind is bool:
+            ok, what = isinstance(v, bool), "true or false"
+        else:
+            ok = not isinstance(v, bool) and isinstance(v, (int, float)) and (kind is not int or v == int(v))
+            what = "an integer" if kind is int else "a number"
+        if not ok:
+            raise FisheyeFollowError(f"supervisor config {where}: {k} must be {what}, got {v!r}")
+        out[k] = kind(v)
+    return out
+
+
+def read_supervisor_fields(path) -> dict:
+    """The :class:`SupervisorConfig` fields of a YAML mapping, e.g. ``headway_gap_m: 4.0``; unknown
+    fields and non-numbers are errors."""
     from pathlib import Path
 
     import yaml
@@ -101,22 +134,31 @@ def load_supervisor_config(path) -> SupervisorConfig:
         data = yaml.safe_load(path.read_text()) or {}
     except (OSError, yaml.YAMLError) as exc:
         raise FisheyeFollowError(f"supervisor config {path}: {exc}") from exc
-    names = {f.name for f in fields(SupervisorConfig)} - {"enabled"}
-    if not isinstance(data, dict) or set(data) - names:
-        raise FisheyeFollowError(f"supervisor config {path}: expected a mapping of {sorted(names)}; "
-                                 f"unknown: {sorted(set(data) - names) if isinstance(data, dict) else data!r}")
-    out = {}
-    for k, v in data.items():
-        kind = type(getattr(SupervisorConfig(), k))
-        if kind is bool:
-            ok, what = isinstance(v, bool), "true or false"
-        else:
-            ok = not isinstance(v, bool) and isinstance(v, (int, float)) and (kind is not int or v == int(v))
-            what = "an integer" if kind is int else "a number"
-        if not ok:
-            raise FisheyeFollowError(f"supervisor config {path}: {k} must be {what}, got {v!r}")
-        out[k] = kind(v)
-    return SupervisorConfig(**out)
+    return _supervisor_fields(data, str(path))
+
+
+def load_supervisor_config(path) -> SupervisorConfig:
+    """A YAML file's fields over the defaults (see :func:`read_supervisor_fields`)."""
+    return SupervisorConfig(**read_supervisor_fields(path))
+
+
+def checkpoint_supervisor(checkpoint) -> SupervisorConfig:
+    """The supervisor settings a released checkpoint was measured with (``release
+    --supervisor-config``), over the defaults; the defaults for a checkpoint that records none."""
+    from pathlib import Path
+
+    import torch
+
+    from ..errors import FisheyeFollowError
+
+    if not Path(checkpoint).exists():
+        raise FisheyeFollowError(f"{checkpoint}: checkpoint not found")
+    try:
+        ckpt = torch.load(checkpoint, map_location="cpu", weights_only=False, mmap=True)
+    except Exception as exc:  # a missing, truncated or foreign file
+        raise FisheyeFollowError(f"{checkpoint}: not a readable checkpoint ({exc.__class__.__name__}: {exc})") from None
+    data = ckpt.get("supervisor", {}) if isinstance(ckpt, dict) else {}
+    return SupervisorConfig(**_supervisor_fields(data, f"of {checkpoint}"))
 
 
 def supervisor_changes(sup: SupervisorConfig) -> dict:
@@ -348,8 +390,9 @@ def load_e2e_agent(checkpoint, name: str = "e2e", device="cpu", supervisor=True,
     """The agent of a checkpoint. ``backend``: ``torch`` (fp32 on the CPU: at batch 1 bf16 autocast
     measured slower there, BENCHMARKS.md; autocast on CUDA) or ``onnxruntime``: the ONNX export in
     ``onnx_dir`` (exported there first when it holds none; a temporary directory when None), on the
-    CPU whatever ``device`` says. ``supervisor``: on / off, or a :class:`SupervisorConfig`."""
-    sup = supervisor_config(supervisor)
+    CPU whatever ``device`` says. ``supervisor``: as for :func:`supervisor_config` (``True``: the
+    checkpoint's own settings)."""
+    sup = supervisor_config(supervisor, checkpoint)
     if backend == "onnxruntime":
         from ..runtime.export import OrtBackend, ensure_onnx
 

@@ -69,7 +69,7 @@ def load_multi_stage_agent(perception_checkpoint, planner_path=None, name: str =
     from ..errors import FisheyeFollowError
 
     planner, _ = load_planner(planner_path)
-    sup = supervisor_config(supervisor)
+    sup = supervisor_config(supervisor, perception_checkpoint)
     if backend == "onnxruntime":
         from ..runtime.export import OrtBackend, ensure_onnx
 

@@ -31,7 +31,8 @@ ABLATION_MODELS = {"no-mask": {"use_mask": False}, "fixed-interval": {"sampler":
 def make_agent(name: str, checkpoint=None, supervisor=True, backend: str = "torch", onnx_dir=None,
                planner=None):
     """An agent by name; the e2e agents run their network on ``backend`` (torch or onnxruntime), with
-    ``supervisor`` on / off or as a :class:`~fisheye_follow.agents.e2e.SupervisorConfig`."""
+    ``supervisor`` as :func:`~fisheye_follow.agents.e2e.supervisor_config` takes it (``True``: the
+    checkpoint's own settings)."""
     from ..agents.expert import ExpertAgent, ExpertPlanFollower
     from ..errors import FisheyeFollowError
 

@@ -199,14 +199,18 @@ def load_checkpoint(path, device="cpu") -> tuple[FollowNet, dict]:
     return net.to(device).eval(), ckpt
 
 
-def release_weights(checkpoint, out_path) -> Path:
+def release_weights(checkpoint, out_path, supervisor: dict | None = None) -> Path:
     """Write ``checkpoint``'s weights as fp16 with its config and step (no optimiser state): the
     file that ships with the package. Loading it with :func:`load_checkpoint` gives float32 weights
-    within fp16 rounding of the originals."""
+    within fp16 rounding of the originals. ``supervisor``: the e2e supervisor fields (those that
+    differ from the defaults) the network was measured with; agents built on the file use them
+    unless told otherwise (:func:`~fisheye_follow.agents.e2e.checkpoint_supervisor`)."""
     _, ckpt = load_checkpoint(checkpoint)
     state = {k: (v.half() if v.is_floating_point() else v) for k, v in ckpt["model"].items()}
     payload = {"model": state, "config": ckpt["config"], "step": int(ckpt["step"]),
                "format": "fisheye-follow-checkpoint-1", "released_from": str(checkpoint)}
+    if supervisor:
+        payload["supervisor"] = dict(supervisor)
     out = Path(out_path)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(out.name + ".tmp")
