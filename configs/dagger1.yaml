@@ -11,7 +11,7 @@ model:
   sampler: dynamic
   planner_ego_motion: true
 train:
-  init_from: src/fisheye_follow/model/data/follownet_cpu.pt
+  init_from: weights/follownet_cpu_v1.pt
   train_only: [bev_reduce, bev_encoder, fusion, pose_head, velocity_head, plan_in, planner, plan_out, ego_motion_in]
   steps: 1000
   warmup_steps: 50

@@ -12,7 +12,7 @@ model:
   sampler: dynamic
   planner_ego_motion: true
 train:
-  init_from: src/fisheye_follow/model/data/follownet_cpu.pt
+  init_from: weights/follownet_cpu_v1.pt
   steps: 600
   warmup_steps: 50
   eval_every: 600

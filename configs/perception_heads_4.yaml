@@ -12,7 +12,7 @@ model:
   sampler: dynamic
   planner_ego_motion: true
 train:
-  init_from: src/fisheye_follow/model/data/follownet_cpu.pt
+  init_from: weights/follownet_cpu_v1.pt
   train_only: [depth_head, mask_head]
   steps: 1000
   warmup_steps: 50

@@ -1,7 +1,10 @@
-"""The checkpoint that ships inside the package (fp16 weights of the ``configs/cpu.yaml`` run).
+"""The checkpoint that ships inside the package: fp16 weights of ``runs/full10`` (session 14's DAgger
+round on the whole-network fine-tune ``configs/full_finetune_9.yaml``), released with the supervisor
+settings it was measured with (``configs/supervisor/growth3_geo_agree.yaml``).
 
-How it was made, from nothing (README, "Reproduce"): generate ``data/ds_v1``, train
-``configs/cpu.yaml`` on it, then ``fisheye-follow release --checkpoint runs/cpu_v1/checkpoint.pt``.
+How it was made, from nothing: ``docs/reproduce.md``. The first shipped network (stage 1
+``configs/cpu.yaml`` and stage 2 ``configs/cpu_planner_aug.yaml`` on ``data/ds_v1``) is kept as
+``weights/follownet_cpu_v1.pt`` in the repository: the fine-tunes start from it.
 """
 
 from __future__ import annotations
