@@ -164,11 +164,16 @@ def _onnx_dir(args, agent: str):
         return None
     if agent not in NETWORK_AGENTS:
         raise FisheyeFollowError(f"--backend {args.backend} runs the network of an agent; agent {agent!r} has none")
-    if args.checkpoint is None:
+    checkpoint = args.checkpoint
+    if checkpoint is None and agent in ("e2e", "multi-stage"):  # their network defaults to the shipped one
+        from .model.shipped import shipped_checkpoint
+
+        checkpoint = shipped_checkpoint()
+    if checkpoint is None:
         raise FisheyeFollowError(f"--backend {args.backend} needs --checkpoint")
     from .runtime.export import ensure_onnx
 
-    d = ensure_onnx(args.checkpoint, args.onnx)
+    d = ensure_onnx(checkpoint, args.onnx)
     print(f"onnxruntime backend: {d}")
     return d
 

@@ -156,3 +156,22 @@ def test_evaluate_names_a_released_checkpoints_supervisor_in_the_run_identity(mo
     assert seen["identity"]["supervisor_config"] == {"gap_growth_mps": 3.0, "headway_gap_m": 4.0}
     assert main(base + ["--no-supervisor"]) == 0
     assert "supervisor_config" not in seen["identity"] and not seen["sup"].enabled
+
+
+def test_the_onnxruntime_backend_runs_the_shipped_network_when_no_checkpoint_is_given(monkeypatch, capsys, tmp_path):
+    import fisheye_follow.runtime.export as export
+    from fisheye_follow.cli import main
+    from fisheye_follow.model.shipped import SHIPPED_CHECKPOINT
+
+    seen = []
+
+    def fake_ensure_onnx(checkpoint, onnx_dir=None, **kw):
+        seen.append(checkpoint)
+        raise FisheyeFollowError("stop here")
+
+    monkeypatch.setattr(export, "ensure_onnx", fake_ensure_onnx)
+    for agent in ("e2e", "multi-stage"):
+        assert main(["evaluate", "--agent", agent, "--backend", "onnxruntime", "--out", str(tmp_path)]) == 2
+    assert seen == [SHIPPED_CHECKPOINT, SHIPPED_CHECKPOINT]
+    assert main(["evaluate", "--agent", "fixed-interval", "--backend", "onnxruntime", "--out", str(tmp_path)]) == 2
+    assert "--backend onnxruntime needs --checkpoint" in capsys.readouterr().err
