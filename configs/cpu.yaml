@@ -10,7 +10,7 @@ train:
   eval_every: 400
   checkpoint_every: 100
   gt_mask_steps: 700
-  gt_mask_fade_steps: 0  # the shipped run switched at once (step-800 mask IoU 0.80)
+  gt_mask_fade_steps: 0  # the first shipped run switched at once (step-800 mask IoU 0.80)
   batch_clips: 2
   clip_current: 6
   lr: 0.001

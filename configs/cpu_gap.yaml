@@ -1,4 +1,4 @@
-# Stage 3 of the shipped CPU model: everything after the lifting (BEV reduction and encoder,
+# Stage 3 of the first shipped CPU model: everything after the lifting (BEV reduction and encoder,
 # temporal fusion, pose/velocity heads, planner) fine-tuned on data/ds_v2 = data/ds_v1 plus 12,000
 # frames of gap DART (`fisheye-follow generate --gap-offset-std 3 --quiet-gap 2`: the perturbed
 # expert drifts to short and long gaps, every frame labelled with the clean plan that recovers the

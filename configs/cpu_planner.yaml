@@ -1,4 +1,4 @@
-# Stage 2 of the shipped CPU model: the configs/cpu.yaml network, whose planner now also sees the
+# Stage 2 of the first shipped CPU model: the configs/cpu.yaml network, whose planner now also sees the
 # ego's odometry speed and yaw rate (without them the plan's first metres, which start at the ego's
 # own speed, are not observable: open-loop ADE stayed at 1.6 m). Perception, fusion and the mask
 # stay frozen; only the planning head trains, so a step costs one backbone forward per image.

@@ -1,6 +1,6 @@
 # DAgger round 2 (session 6): data/ds_v4 = ds_v1 + two rounds of DAgger roll-outs (data/dagger.py:
 # the network drives, the expert labels every frame and takes over near trouble), round 1 driven by
-# the shipped network, round 2 by the round-1 network (runs/dagger1: configs/ablations/dynamic.yaml
+# the first shipped network, round 2 by the round-1 network (runs/dagger1: configs/ablations/dynamic.yaml
 # trained on data/ds_v3 = ds_v1 + round 1).
 #
 # Warm start from round 1; the stage-1 backbone stays frozen, but the depth and mask heads train too

@@ -1,9 +1,9 @@
 # DAgger round 1: the control's recipe (configs/ablations/dynamic.yaml: everything after the
 # lifting retrained, backbone, depth and mask heads frozen) on data/ds_v3 = ds_v1 + the roll-outs
-# the shipped network drove (generate --policy-checkpoint). It starts from the shipped file rather
+# the first shipped network drove (generate --policy-checkpoint). It starts from the first shipped file rather
 # than from the stage-1 run (runs/cpu_v1), so the DAgger chain needs no 90-minute stage 1: the two
-# hold the same backbone, depth, mask, BEV, fusion and pose weights (the shipped stage 2 retrained
-# only the planner, which this recipe retrains anyway), the shipped ones rounded to fp16.
+# hold the same backbone, depth, mask, BEV, fusion and pose weights (the first shipped stage 2 retrained
+# only the planner, which this recipe retrains anyway), the first shipped ones rounded to fp16.
 model:
   image_size: [256, 160]
   feature_stride: 4

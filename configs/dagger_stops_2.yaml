@@ -2,7 +2,7 @@
 # perception heads frozen, as configs/dagger_post_lift.yaml) started from round 1 (runs/stops1:
 # configs/dagger1.yaml on data/ds_v5) and trained on data/ds_v6. Those datasets hold, besides
 # ds_v1, episodes recorded from 10 s before the lead's first stop (generate --stop-window 10):
-# expert drives, then roll-outs of the shipped network (round 1) and of round 1 (round 2).
+# expert drives, then roll-outs of the first shipped network (round 1) and of round 1 (round 2).
 model:
   image_size: [256, 160]
   feature_stride: 4

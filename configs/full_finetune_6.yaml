@@ -1,4 +1,4 @@
-# The whole network fine-tuned (session 10): the shipped checkpoint, every module trained, on
+# The whole network fine-tuned (session 10): the first shipped checkpoint, every module trained, on
 # data/ds_v10 (ds_v7's DAgger data + the junction-stop, gap-DART and late-start episodes of
 # session 9). configs/perception_heads_5.yaml retrained the depth and mask heads alone on the
 # frozen backbone: recall of angled and far leads rose, but its mask also lifted a zebra crossing

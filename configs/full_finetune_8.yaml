@@ -1,8 +1,8 @@
 # The whole network fine-tuned on far leads (session 13): configs/full_finetune_6.yaml's recipe
-# (the shipped checkpoint, every module trained, lr 3e-4, lead cells weigh 2.5 in the mask BCE),
+# (the first shipped checkpoint, every module trained, lr 3e-4, lead cells weigh 2.5 in the mask BCE),
 # on data/ds_v12 = ds_v10 + 100 far-gap DART episodes (`generate --gap-offset-mean`): the expert
 # is held about 9 m (60 random scenarios) or 7 m (40 junction stops with late starts) beyond its
-# policy's gap. Open loop, the shipped network and full6 read a lead beyond 12 m 8-9 m off; only
+# policy's gap. Open loop, the first shipped network and full6 read a lead beyond 12 m 8-9 m off; only
 # 3.4 % of ds_v9's training frames had it that far (ds_v12: 10.4 %). Only the data differs from
 # full6.
 model:

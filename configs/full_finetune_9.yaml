@@ -1,9 +1,9 @@
 # configs/full_finetune_8.yaml with every BatchNorm kept on its loaded running statistics
-# (session 13). full6 and full8 (the shipped checkpoint, every module trained on batches of two
+# (session 13). full6 and full8 (the first shipped checkpoint, every module trained on batches of two
 # clips of consecutive frames) both lift a zebra crossing as the lead at junctions, and lose the
-# route there; the shipped network does not. In training, BatchNorm normalised with the statistics
+# route there; the first shipped network does not. In training, BatchNorm normalised with the statistics
 # of those small, correlated batches and moved its running statistics towards them. Here it
-# normalises with the shipped statistics, in training as at inference; its scale and shift still
+# normalises with the first shipped statistics, in training as at inference; its scale and shift still
 # train. Only that differs from full8.
 model:
   image_size: [256, 160]

@@ -1,10 +1,10 @@
 # Perception heads on angled and far leads (session 9): the depth and mask heads retrained, on the
 # frozen backbone, with everything after the lifting frozen too, so the result is the shipped
-# network with new heads (and, as every DAgger round since the shipped one kept the same backbone
+# network with new heads (and, as every DAgger round since the first shipped one kept the same backbone
 # and heads, the heads fit runs/stops1-3 as well).
 # Data: data/ds_v9 = ds_v7 + 48 junction-stop episodes with gap DART (ids 1300-1347, --gap-offset-std 5)
 # + 60 with gap DART and late-start DART (ids 1350-1409, --start-delay 4): the expert lags, and
-# the lead turns away to gaps and bearings where the shipped mask head keeps no cell.
+# the lead turns away to gaps and bearings where the first shipped mask head keeps no cell.
 model:
   image_size: [256, 160]
   feature_stride: 4

@@ -1,5 +1,5 @@
 # Perception heads, second try (session 9): configs/perception_heads_4.yaml's recipe (the depth and
-# mask heads retrained on the shipped network, everything else frozen) on data/ds_v10 = ds_v9 + 40
+# mask heads retrained on the first shipped network, everything else frozen) on data/ds_v10 = ds_v9 + 40
 # junction-stop episodes with gap DART and a late start of up to 8 s (ids 1410-1449,
 # --start-delay 8). In closed loop, runs/heads4's mask lifted the zebra crossing at the stop line
 # as the lead once the lead had driven on (the car then stood for good, 1.7 m "behind" it); these

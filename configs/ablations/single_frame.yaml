@@ -1,10 +1,10 @@
 # Ablation (fine-tuned): the current frame only, for the fusion and for the velocity head.
 #
 # The ablation recipe (2 cores cannot train four networks from scratch, 90 min each): start from
-# the shipped stage-1 run (runs/cpu_v1), keep its backbone, depth and mask heads, and retrain
+# the first shipped stage-1 run (runs/cpu_v1), keep its backbone, depth and mask heads, and retrain
 # everything after the lifting (BEV encoder, temporal GRU, pose and velocity heads, planner) with
-# the shipped stage-2 speed augmentation. configs/ablations/dynamic.yaml is the same recipe
-# with the shipped inputs: compare each ablation with it, not with the shipped checkpoint.
+# the first shipped stage-2 speed augmentation. configs/ablations/dynamic.yaml is the same recipe
+# with the shipped inputs: compare each ablation with it, not with the first shipped checkpoint.
 model:
   image_size: [256, 160]
   feature_stride: 4

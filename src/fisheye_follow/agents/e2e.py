@@ -155,7 +155,7 @@ def checkpoint_supervisor(checkpoint) -> SupervisorConfig:
         raise FisheyeFollowError(f"{checkpoint}: checkpoint not found")
     try:
         ckpt = torch.load(checkpoint, map_location="cpu", weights_only=False, mmap=True)
-    except Exception as exc:  # a missing, truncated or foreign file
+    except Exception as exc:  # a truncated or foreign file
         raise FisheyeFollowError(f"{checkpoint}: not a readable checkpoint ({exc.__class__.__name__}: {exc})") from None
     data = ckpt.get("supervisor", {}) if isinstance(ckpt, dict) else {}
     return SupervisorConfig(**_supervisor_fields(data, f"of {checkpoint}"))
