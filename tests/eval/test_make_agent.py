@@ -50,13 +50,11 @@ def test_evaluate_takes_the_no_mask_network_only_without_the_supervisor(tmp_path
     assert "unknown scenario 'nope'" in capsys.readouterr().err
 
 
-def test_a_supervisor_config_file_sets_the_e2e_supervisor_and_the_run_identity(monkeypatch, tmp_path, capsys):
+def _record_evaluate(monkeypatch) -> dict:
+    """Replace the benchmark run by one that records the agent's supervisor and the run identity
+    (in the returned dict) and writes an empty table."""
     import fisheye_follow.eval.benchmark as bench
-    from fisheye_follow.cli import main
 
-    ckpt = _checkpoint(tmp_path)
-    cfg = tmp_path / "sup.yaml"
-    cfg.write_text("headway_gap_m: 4\nrange_substride: 2\nrange_rate_weighted: true\n")
     seen = {}
 
     def fake_evaluate(make, scenarios, seeds, out, **kw):
@@ -66,6 +64,16 @@ def test_a_supervisor_config_file_sets_the_e2e_supervisor_and_the_run_identity(m
         return {"runs": [{"collision": None}]}
 
     monkeypatch.setattr(bench, "evaluate", fake_evaluate)
+    return seen
+
+
+def test_a_supervisor_config_file_sets_the_e2e_supervisor_and_the_run_identity(monkeypatch, tmp_path, capsys):
+    from fisheye_follow.cli import main
+
+    ckpt = _checkpoint(tmp_path)
+    cfg = tmp_path / "sup.yaml"
+    cfg.write_text("headway_gap_m: 4\nrange_substride: 2\nrange_rate_weighted: true\n")
+    seen = _record_evaluate(monkeypatch)
     base = ["evaluate", "--agent", "e2e", "--checkpoint", str(ckpt), "--out", str(tmp_path / "e")]
     assert main(base + ["--supervisor-config", str(cfg)]) == 0
     assert seen["sup"].enabled and seen["sup"].headway_gap_m == 4.0 and seen["sup"].range_substride == 2
@@ -133,20 +141,11 @@ def test_a_released_checkpoint_carries_the_supervisor_it_was_measured_with(tmp_p
 
 def test_evaluate_names_a_released_checkpoints_supervisor_in_the_run_identity(monkeypatch, tmp_path):
     """Resumed runs must not mix a checkpoint run with its own supervisor and one with the defaults."""
-    import fisheye_follow.eval.benchmark as bench
     from fisheye_follow.cli import main
     from fisheye_follow.model.train import release_weights
 
     released = release_weights(_checkpoint(tmp_path), tmp_path / "released.pt", supervisor={"gap_growth_mps": 3.0})
-    seen = {}
-
-    def fake_evaluate(make, scenarios, seeds, out, **kw):
-        seen.update(sup=make().sup, identity=kw["identity"])
-        out.mkdir(parents=True, exist_ok=True)
-        (out / "tables.md").write_text("| t |\n")
-        return {"runs": [{"collision": None}]}
-
-    monkeypatch.setattr(bench, "evaluate", fake_evaluate)
+    seen = _record_evaluate(monkeypatch)
     base = ["evaluate", "--agent", "e2e", "--checkpoint", str(released), "--out", str(tmp_path / "e")]
     assert main(base) == 0
     assert seen["sup"].gap_growth_mps == 3.0 and seen["identity"]["supervisor_config"] == {"gap_growth_mps": 3.0}

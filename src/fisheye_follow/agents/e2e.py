@@ -28,7 +28,7 @@ pedestrian, a zebra crossing) and left out.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
@@ -87,8 +87,6 @@ def supervisor_config(supervisor, checkpoint=None) -> "SupervisorConfig":
     ``False`` (off); ``True`` (the settings ``checkpoint`` was released with, see
     :func:`checkpoint_supervisor`; the defaults without a checkpoint); or a mapping of fields that
     replace those settings (e.g. from :func:`read_supervisor_fields`)."""
-    from dataclasses import replace
-
     if isinstance(supervisor, SupervisorConfig):
         return supervisor
     if supervisor is False:
