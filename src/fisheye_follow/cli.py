@@ -164,11 +164,9 @@ def _onnx_dir(args, agent: str):
         return None
     if agent not in NETWORK_AGENTS:
         raise FisheyeFollowError(f"--backend {args.backend} runs the network of an agent; agent {agent!r} has none")
-    checkpoint = args.checkpoint
-    if checkpoint is None and agent in ("e2e", "multi-stage"):  # their network defaults to the shipped one
-        from .model.shipped import shipped_checkpoint
+    from .eval.benchmark import agent_checkpoint
 
-        checkpoint = shipped_checkpoint()
+    checkpoint = agent_checkpoint(agent, args.checkpoint)
     if checkpoint is None:
         raise FisheyeFollowError(f"--backend {args.backend} needs --checkpoint")
     from .runtime.export import ensure_onnx
@@ -209,7 +207,8 @@ def _cmd_evaluate(args) -> int:
     probe = make_agent(args.agent, args.checkpoint, sup, args.backend, onnx_dir)  # fail early on a bad agent
     identity = {"agent": args.agent, "checkpoint": _checkpoint_label(args),
                 "supervisor": not args.no_supervisor, "backend": args.backend}
-    changes = supervisor_changes(probe.sup) if getattr(probe, "sup", None) and probe.sup.enabled else {}
+    sup = getattr(probe, "sup", None)  # as resolved (the checkpoint's own settings): once, not per episode
+    changes = supervisor_changes(sup) if sup is not None and sup.enabled else {}
     if changes:  # runs with the default supervisor keep their old identity
         identity["supervisor_config"] = changes
     result = evaluate(lambda: make_agent(args.agent, args.checkpoint, sup, args.backend, onnx_dir),

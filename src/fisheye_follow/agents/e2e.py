@@ -143,19 +143,9 @@ def load_supervisor_config(path) -> SupervisorConfig:
 def checkpoint_supervisor(checkpoint) -> SupervisorConfig:
     """The supervisor settings a released checkpoint was measured with (``release
     --supervisor-config``), over the defaults; the defaults for a checkpoint that records none."""
-    from pathlib import Path
+    from ..model.train import read_checkpoint
 
-    import torch
-
-    from ..errors import FisheyeFollowError
-
-    if not Path(checkpoint).exists():
-        raise FisheyeFollowError(f"{checkpoint}: checkpoint not found")
-    try:
-        ckpt = torch.load(checkpoint, map_location="cpu", weights_only=False, mmap=True)
-    except Exception as exc:  # a truncated or foreign file
-        raise FisheyeFollowError(f"{checkpoint}: not a readable checkpoint ({exc.__class__.__name__}: {exc})") from None
-    data = ckpt.get("supervisor", {}) if isinstance(ckpt, dict) else {}
+    data = read_checkpoint(checkpoint, mmap=True).get("supervisor", {})
     return SupervisorConfig(**_supervisor_fields(data, f"of {checkpoint}"))
 
 

@@ -28,6 +28,16 @@ ABLATION_MODELS = {"no-mask": {"use_mask": False}, "fixed-interval": {"sampler":
                    "single-frame": {"sampler": "single"}}
 
 
+def agent_checkpoint(name: str, checkpoint=None):
+    """``checkpoint``, or for the agents whose network defaults to the shipped one (e2e, and
+    multi-stage, whose perception stage is its lead pose and speed heads) the shipped file."""
+    if checkpoint is None and name in ("e2e", "multi-stage"):
+        from ..model.shipped import shipped_checkpoint
+
+        return shipped_checkpoint()
+    return checkpoint
+
+
 def make_agent(name: str, checkpoint=None, supervisor=True, backend: str = "torch", onnx_dir=None,
                planner=None):
     """An agent by name; the e2e agents run their network on ``backend`` (torch or onnxruntime), with
@@ -44,10 +54,7 @@ def make_agent(name: str, checkpoint=None, supervisor=True, backend: str = "torc
         from ..agents.rule_based import RuleBasedAgent
 
         return RuleBasedAgent()
-    if name == "e2e" and checkpoint is None:
-        from ..model.shipped import shipped_checkpoint
-
-        checkpoint = shipped_checkpoint()
+    checkpoint = agent_checkpoint(name, checkpoint)
     if name == "e2e" or name in ABLATION_MODELS:
         if checkpoint is None:
             raise FisheyeFollowError(f"agent {name} needs --checkpoint (its own trained network)")
@@ -57,10 +64,6 @@ def make_agent(name: str, checkpoint=None, supervisor=True, backend: str = "torc
         _check_ablation(name, agent.engine.cfg, checkpoint)
         return agent
     if name == "multi-stage":  # checkpoint: the perception network; the planner: the shipped one by default
-        if checkpoint is None:
-            from ..model.shipped import shipped_checkpoint
-
-            checkpoint = shipped_checkpoint()  # its lead pose and speed heads are the perception stage
         from ..agents.multi_stage import load_multi_stage_agent
 
         return load_multi_stage_agent(checkpoint, planner, name=name, supervisor=supervisor, backend=backend,

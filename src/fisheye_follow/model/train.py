@@ -182,17 +182,24 @@ def save_checkpoint(path: Path, net, opt, sched, step: int, cfg: Config, extra: 
     return path
 
 
-def load_checkpoint(path, device="cpu") -> tuple[FollowNet, dict]:
-    """A model (eval mode) and the raw checkpoint dict."""
+def read_checkpoint(path, device="cpu", mmap: bool = False) -> dict:
+    """The raw dict of a fisheye-follow checkpoint file (``mmap``: tensors mapped, not read); clear
+    errors for a missing, unreadable or foreign file."""
     path = Path(path)
     if not path.exists():
         raise FisheyeFollowError(f"{path}: checkpoint not found")
     try:
-        ckpt = torch.load(path, map_location=device, weights_only=False)
+        ckpt = torch.load(path, map_location=device, weights_only=False, mmap=mmap)
     except Exception as exc:  # a truncated or foreign file
         raise FisheyeFollowError(f"{path}: not a readable checkpoint ({exc.__class__.__name__}: {exc})") from None
     if not isinstance(ckpt, dict) or ckpt.get("format") != "fisheye-follow-checkpoint-1":
         raise FisheyeFollowError(f"{path}: not a fisheye-follow checkpoint")
+    return ckpt
+
+
+def load_checkpoint(path, device="cpu") -> tuple[FollowNet, dict]:
+    """A model (eval mode) and the raw checkpoint dict."""
+    ckpt = read_checkpoint(path, device)
     cfg = config_from_dict(ckpt["config"], str(path))
     net = FollowNet(cfg.model, default_rig())
     net.load_state_dict({k: v.float() if v.is_floating_point() else v for k, v in ckpt["model"].items()})
