@@ -405,3 +405,82 @@ def test_a_geometric_range_that_closes_in_step_by_step_is_kept_while_the_network
         agent._guard(cruise, _out(agent, r, lead_x=11.0), v=2.0, t_s=0.05 * i)
         assert agent.last_gap_m == pytest.approx(agent._geo_of[2], abs=1e-9)
     assert agent.last_gap_m < 0.5 * straight_gap_m(11.0, 0.0)  # the network reads it twice as far
+
+
+def _at_gap(gap_m, lead_v):
+    """The network's lead straight ahead at this bumper gap and speed (no mask cells to range on)."""
+    from fisheye_follow.protocol import EGO_CAR, LEAD_CAR
+
+    x = gap_m + LEAD_CAR.rear_overhang_m + EGO_CAR.front_bumper_x_m
+    return EngineOutput(np.zeros((10, 2)), np.array([x, 0.0, 0.0]), lead_v, 1)
+
+
+def test_a_lead_whose_speed_falls_fast_is_stopped_behind_with_the_margin(tiny_config):
+    gap, v, decel = 6.0, 5.0, 3.0
+    cruise = Command(accel_mps2=0.0, steer_rad=0.0)
+    for on in (True, False):
+        agent = _agent(tiny_config, lead_brake_mps2=1.5 if on else 0.0)
+        agent._ground_x = None
+        for k in range(9):  # the network's lead speed falls at 3 m/s^2 while its gap reads steady
+            lead_v = v - decel * 0.05 * k
+            cmd = agent._guard(cruise, _at_gap(gap, lead_v), v=v, t_s=0.05 * k)
+        margin = agent.sup.lead_stop_margin_m
+        stop = -v * v / (2 * (gap + lead_v * lead_v / (2 * decel) - margin))
+        if on:
+            assert stop < -1.0 and abs(cmd.accel_mps2 - stop) < 0.05  # the fitted rate is the 3 m/s^2
+        else:
+            assert cmd.accel_mps2 > stop + 1.0  # the TTC rules alone brake far less
+    # a lead at a steady speed is not braked for
+    agent = _agent(tiny_config, lead_brake_mps2=1.5)
+    agent._ground_x = None
+    for k in range(9):
+        cmd = agent._guard(cruise, _at_gap(gap, v), v=v, t_s=0.05 * k)
+    assert cmd.accel_mps2 == 0.0
+
+
+def test_the_policy_blend_replaces_a_share_of_the_plan_by_the_gap_law_on_the_gap_and_its_rate(tiny_config):
+    from fisheye_follow.control.longitudinal import gap_policy_accel
+    from fisheye_follow.protocol import FOLLOWING_POLICY
+
+    v, plan = 4.0, 0.2
+    cruise = Command(accel_mps2=plan, steer_rad=0.0)
+    want = FOLLOWING_POLICY.desired_gap_m(v)
+    for shrink_mps in (0.0, 0.5):
+        agent = _agent(tiny_config, policy_blend=0.5)
+        agent._ground_x = None
+        gaps = [want + 1.5 - shrink_mps * 0.05 * k for k in range(21)]
+        for k, g in enumerate(gaps):  # the network's own lead speed reads 2 m/s fast: not the one used
+            cmd = agent._guard(cruise, _at_gap(g, v + 2.0), v=v, t_s=0.05 * k)
+        recent = [g for k, g in enumerate(gaps) if 0.05 * (20 - k) < agent.sup.estimate_window_s]
+        law, _ = gap_policy_accel(float(np.mean(recent)), v, v - shrink_mps, 0.0)
+        assert abs(cmd.accel_mps2 - (plan + 0.5 * (law - plan))) < 1e-6, shrink_mps
+        assert (cmd.accel_mps2 > plan) == (shrink_mps == 0.0)  # a gap 1.5 m long and steady: close in
+
+
+def test_a_lead_that_reads_standing_is_stopped_behind_with_the_margin(tiny_config):
+    gap, v = 9.0, 4.0
+    cruise = Command(accel_mps2=0.0, steer_rad=0.0)
+    for standing_mps, lead_v in [(0.5, 0.2), (0.5, 1.0), (0.0, 0.2)]:
+        agent = _agent(tiny_config, lead_standing_mps=standing_mps, lead_stop_margin_m=5.0)
+        agent._ground_x = None
+        for k in range(12):
+            cmd = agent._guard(cruise, _at_gap(gap, lead_v), v=v, t_s=0.05 * k)
+        stop = -v * v / (2 * (gap - 5.0))  # 2 m/s^2
+        if standing_mps > 0 and lead_v < standing_mps:
+            assert abs(cmd.accel_mps2 - stop) < 1e-9 and stop < -1.0
+        else:  # a lead that moves, or the rule off: the TTC rules' gentler braking alone
+            assert cmd.accel_mps2 > stop + 0.5, (standing_mps, lead_v)
+
+
+def test_the_stop_behind_a_standing_lead_keeps_a_share_of_the_way_as_braking_distance(tiny_config):
+    gap, v = 3.0, 4.0  # inside the margin: without the share, the hardest braking there is
+    cruise = Command(accel_mps2=0.0, steer_rad=0.0)
+    got = {}
+    for share in (0.0, 0.5):
+        agent = _agent(tiny_config, lead_standing_mps=0.5, lead_stop_margin_m=4.5, lead_stop_room_share=share,
+                       min_gap_m=1.0, min_ttc_s=0.1, soft_ttc_s=0.1, headway_gap_m=0.0)  # the other rules quiet
+        agent._ground_x = None
+        for k in range(12):
+            got[share] = agent._guard(cruise, _at_gap(gap, 0.2), v=v, t_s=0.05 * k).accel_mps2
+    assert got[0.0] == -7.0  # the actuator's limit
+    assert abs(got[0.5] - (-v * v / (2 * 0.5 * gap))) < 1e-9  # -5.3 m/s^2: half the way to the lead

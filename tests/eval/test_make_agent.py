@@ -157,6 +157,21 @@ def test_evaluate_names_a_released_checkpoints_supervisor_in_the_run_identity(mo
     assert "supervisor_config" not in seen["identity"] and not seen["sup"].enabled
 
 
+def test_a_release_of_a_release_keeps_the_weights_and_their_run_and_records_the_new_settings(tmp_path):
+    import torch
+
+    from fisheye_follow.agents.e2e import checkpoint_supervisor
+    from fisheye_follow.model.train import release_weights
+
+    ckpt = _checkpoint(tmp_path)
+    first = release_weights(ckpt, tmp_path / "first.pt", supervisor={"gap_growth_mps": 3.0})
+    second = release_weights(first, tmp_path / "second.pt", supervisor={"gap_growth_mps": 3.0, "policy_blend": 0.5})
+    a, b = (torch.load(p, map_location="cpu", weights_only=False) for p in (first, second))
+    assert a["model"].keys() == b["model"].keys()
+    assert all(torch.equal(a["model"][k], b["model"][k]) for k in a["model"])  # fp16 to fp32 and back: exact
+    assert a["released_from"] == b["released_from"] == str(ckpt)
+    assert checkpoint_supervisor(second).policy_blend == 0.5 and checkpoint_supervisor(first).policy_blend == 0.0
+
 def test_the_onnxruntime_backend_runs_the_shipped_network_when_no_checkpoint_is_given(monkeypatch, capsys, tmp_path):
     import fisheye_follow.runtime.export as export
     from fisheye_follow.cli import main

@@ -24,6 +24,13 @@ it (measured: a stopped lead at 3.9 m read as 5.4 m and 3 m/s); the geometric ra
 With ``geometric_agree_fraction`` set, a geometric range that is less than that share of both the
 network's gap and the gap used a step before is taken for something else the mask lifted (a
 pedestrian, a zebra crossing) and left out.
+
+Two longitudinal aids, off by default and on in the shipped file's settings: ``policy_blend``
+replaces a share of the plan's acceleration by the following policy's gap law on these estimates
+(the network's plan holds the lead's speed but not the gap), and a lead whose estimated speed falls
+fast (``lead_brake_mps2``) or reads standing (``lead_standing_mps``) is stopped behind with
+``lead_stop_margin_m`` to spare, as the expert does (braking over at least ``lead_stop_room_share``
+of the way, so that a gap read short does not stand the car).
 """
 
 from __future__ import annotations
@@ -32,6 +39,7 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
+from ..control.longitudinal import gap_policy_accel
 from ..control.waypoint_follower import WaypointFollower
 from ..protocol import ACTUATOR_LIMITS, EGO_CAR, STANDING_MPS, straight_gap_m
 from ..runtime.engine import EngineOutput, StreamingEngine
@@ -80,6 +88,25 @@ class SupervisorConfig:
     # pixels (the rows of the feature stride are 1.8 m apart at 4-6 m); 0: on the feature cells
     range_rate_weighted: bool = False  # the geometric range's line fit weighs each reading by one over the
     # spacing of its row (a far row spans metres of road: a jump from it to a near row is not a speed)
+    policy_blend: float = 0.0  # >0: this share of the plan's acceleration is replaced by the following
+    # policy's gap law (the expert's, control.longitudinal.gap_policy_accel) on the gap used (averaged over
+    # estimate_window_s) and the lead's speed (the ego's plus the rate of the network's gap): gap feedback
+    # and speed-matching damping. The plan matches the lead's speed but hardly corrects the gap (it closed
+    # to 4.1 m behind a lead at 3.5 m/s, d* 5.75 m, and held it there) and swings after every stop. 0: off
+    estimate_window_s: float = 0.5  # the gap used and the network's lead speed averaged over this, for the
+    # policy blend and the standing-lead test
+    lead_brake_mps2: float = 0.0  # >0: a lead whose network speed falls faster than this (a line over
+    # lead_brake_window_s) is taken to keep braking so, and the car brakes to stop lead_stop_margin_m
+    # behind where it will stand (the expert's rule, on estimates): the plan and the TTC rules, which take
+    # the lead's speed as it is, began braking 0.7 s after a lead at 5 m/s did. 0: off
+    lead_brake_window_s: float = 0.4
+    lead_standing_mps: float = 0.0  # >0: a lead whose network speed (averaged over estimate_window_s) is
+    # below this is taken to stand, and the car brakes to stop lead_stop_margin_m behind it. 0: off
+    lead_stop_margin_m: float = 3.5  # the gap aimed for behind a braking or standing lead
+    lead_stop_room_share: float = 0.0  # ... but the braking distance is at least this share of the way to
+    # where the lead will stand: on the dusk route the network read the gap 2.3 m short for a second (it
+    # lifted a standing car with the lead), the margin asked for -7 m/s^2, and the car stood while the
+    # lead drove away (lost at 1.22 km)
 
 
 def supervisor_config(supervisor, checkpoint=None) -> "SupervisorConfig":
@@ -192,6 +219,8 @@ class E2EAgent:
         self._geo_of: tuple = (None, None, None)  # (output, t_s, its geometric gap) of the last call
         self._cells: list[tuple[float, int]] = []  # (t_s, lifted mask cells) over the last second
         self._net_gaps: list[tuple[float, float, float]] = []  # (t_s, the network's gap, 1) over the rate window
+        self._lead_speeds: list[tuple[float, float, float]] = []  # (t_s, the network's lead speed, 1)
+        self._recent: list[tuple[float, float, float]] = []  # (t_s, gap used, lead speed) over estimate_window_s
         self._gaps: list[tuple[float, float]] = []  # (t_s, gap used) over the standstill memory
         self._standing_close = False  # latched: stopped close behind the lead
         self._standstill_armed = True  # the latch sets only when the car has come to rest since its last release
@@ -304,9 +333,9 @@ class E2EAgent:
         closing = v - max(out.lead_speed_mps, 0.0)
         # the network's lead speed lags a slowing lead by about a second; the rate of its own gap
         # estimate (a line over the window) does not
-        self._net_gaps, rate = _windowed_rate(self._net_gaps, t_s, gap, self.sup.range_rate_window_s)
-        if rate is not None:
-            closing = max(closing, -rate)
+        self._net_gaps, net_gap_rate = _windowed_rate(self._net_gaps, t_s, gap, self.sup.range_rate_window_s)
+        if net_gap_rate is not None:
+            closing = max(closing, -net_gap_rate)
         geo = self._geometric_gap(out, t_s)
         before = gap if self.last_gap_m is None else min(gap, self.last_gap_m)
         if geo is not None and geo < self.sup.geometric_agree_fraction * before:
@@ -322,7 +351,8 @@ class E2EAgent:
         self._gaps.append((t_s, gap))
         self.last_gap_m = gap
         ttc = gap / closing if closing > 0.1 else np.inf
-        a = cmd.accel_mps2
+        plan = a = self._blend_policy(cmd.accel_mps2, gap, out, v, t_s, net_gap_rate)
+        a = min(a, self._stop_behind(out, gap, v, t_s))
         room = max(gap - 0.5, 0.1)  # braking distance left, with half a metre to spare
         need = -closing * closing / (2 * room) if closing > 0 else -1.5
         if gap < self.sup.min_gap_m:  # this close, stop before the lead as if it stood (its speed reads
@@ -354,10 +384,40 @@ class E2EAgent:
         if self._standing_close:
             a = min(a, -1.0)  # standing close behind the lead: wait until it moves off
         a = max(ACTUATOR_LIMITS.accel_min_mps2, a)
-        if a < cmd.accel_mps2:
+        if a < plan:
             self.interventions["ttc_or_gap"] += 1
-            return Command(accel_mps2=a, steer_rad=cmd.steer_rad)
-        return cmd
+        return Command(accel_mps2=a, steer_rad=cmd.steer_rad)
+
+    def _blend_policy(self, plan_mps2: float, gap: float, out: EngineOutput, v: float, t_s: float,
+                      net_gap_rate: float | None) -> float:
+        """The plan's acceleration with ``policy_blend`` of it replaced by the gap law's (also keeps the
+        averages of the gap used and the network's lead speed over ``estimate_window_s``)."""
+        lead_v = max(float(out.lead_speed_mps), 0.0)
+        self._recent = [x for x in self._recent if t_s - x[0] < self.sup.estimate_window_s] + [(t_s, gap, lead_v)]
+        if self.sup.policy_blend <= 0:
+            return plan_mps2
+        gap_mean, lead_mean = np.mean([x[1:] for x in self._recent], axis=0)
+        # the lead's speed as the ego's plus the rate of the network's gap: the network's own lead speed
+        # lagged 2 s behind a lead that sped up out of a right-angle turn (3.8 m/s for 5.5)
+        lead_speed = float(lead_mean) if net_gap_rate is None else v + net_gap_rate
+        law, _ = gap_policy_accel(float(gap_mean), v, lead_speed, 0.0)
+        return plan_mps2 + self.sup.policy_blend * (law - plan_mps2)
+
+    def _stop_behind(self, out: EngineOutput, gap: float, v: float, t_s: float) -> float:
+        """The deceleration that stops the car ``lead_stop_margin_m`` behind where a braking lead will
+        stand (its network speed falls faster than ``lead_brake_mps2``, and keeps falling so) or behind a
+        standing lead (below ``lead_standing_mps``); +inf when neither, or when it is gentler than 1 m/s^2.
+        Call after :meth:`_blend_policy` (it reads the averages that one keeps)."""
+        lead_v = self._recent[-1][2]
+        self._lead_speeds, lead_a = _windowed_rate(self._lead_speeds, t_s, lead_v, self.sup.lead_brake_window_s)
+        braking = self.sup.lead_brake_mps2 > 0 and lead_a is not None and lead_a < -self.sup.lead_brake_mps2
+        standing = np.mean([x[2] for x in self._recent]) < self.sup.lead_standing_mps
+        if not (braking or standing) or v <= 0.1:
+            return np.inf
+        ahead_m = gap + (lead_v * lead_v / (2.0 * -lead_a) if braking else 0.0)  # to where the lead stands
+        room_m = max(ahead_m - self.sup.lead_stop_margin_m, self.sup.lead_stop_room_share * ahead_m, 0.05)
+        stop = -v * v / (2.0 * room_m)
+        return stop if stop < -1.0 else np.inf
 
 
 def _windowed_rate(samples: list[tuple[float, float, float]], t_s: float, value: float, window_s: float,

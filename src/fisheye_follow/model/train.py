@@ -211,11 +211,13 @@ def release_weights(checkpoint, out_path, supervisor: dict | None = None) -> Pat
     file that ships with the package. Loading it with :func:`load_checkpoint` gives float32 weights
     within fp16 rounding of the originals. ``supervisor``: the e2e supervisor fields (those that
     differ from the defaults) the network was measured with; agents built on the file use them
-    unless told otherwise (:func:`~fisheye_follow.agents.e2e.checkpoint_supervisor`)."""
+    unless told otherwise (:func:`~fisheye_follow.agents.e2e.checkpoint_supervisor`). A release
+    of a release (new supervisor settings for the same weights) keeps the weights bit for bit and
+    names the run the first release came from."""
     _, ckpt = load_checkpoint(checkpoint)
     state = {k: (v.half() if v.is_floating_point() else v) for k, v in ckpt["model"].items()}
     payload = {"model": state, "config": ckpt["config"], "step": int(ckpt["step"]),
-               "format": "fisheye-follow-checkpoint-1", "released_from": str(checkpoint)}
+               "format": "fisheye-follow-checkpoint-1", "released_from": ckpt.get("released_from", str(checkpoint))}
     if supervisor:
         payload["supervisor"] = dict(supervisor)
     out = Path(out_path)
