@@ -351,8 +351,11 @@ class E2EAgent:
         self._gaps.append((t_s, gap))
         self.last_gap_m = gap
         ttc = gap / closing if closing > 0.1 else np.inf
-        plan = a = self._blend_policy(cmd.accel_mps2, gap, out, v, t_s, net_gap_rate)
-        a = min(a, self._stop_behind(out, gap, v, t_s))
+        lead_v = max(float(out.lead_speed_mps), 0.0)
+        self._recent = [x for x in self._recent if t_s - x[0] < self.sup.estimate_window_s] + [(t_s, gap, lead_v)]
+        gap_mean, lead_mean = (float(m) for m in np.mean([x[1:] for x in self._recent], axis=0))
+        plan = a = self._blend_policy(cmd.accel_mps2, gap_mean, lead_mean, v, net_gap_rate)
+        a = min(a, self._stop_behind(gap, lead_v, lead_mean, v, t_s))
         room = max(gap - 0.5, 0.1)  # braking distance left, with half a metre to spare
         need = -closing * closing / (2 * room) if closing > 0 else -1.5
         if gap < self.sup.min_gap_m:  # this close, stop before the lead as if it stood (its speed reads
@@ -388,37 +391,32 @@ class E2EAgent:
             self.interventions["ttc_or_gap"] += 1
         return Command(accel_mps2=a, steer_rad=cmd.steer_rad)
 
-    def _blend_policy(self, plan_mps2: float, gap: float, out: EngineOutput, v: float, t_s: float,
+    def _blend_policy(self, plan_mps2: float, gap_mean_m: float, lead_mean_mps: float, v: float,
                       net_gap_rate: float | None) -> float:
-        """The plan's acceleration with ``policy_blend`` of it replaced by the gap law's (also keeps the
-        averages of the gap used and the network's lead speed over ``estimate_window_s``)."""
-        lead_v = max(float(out.lead_speed_mps), 0.0)
-        self._recent = [x for x in self._recent if t_s - x[0] < self.sup.estimate_window_s] + [(t_s, gap, lead_v)]
+        """The plan's acceleration with ``policy_blend`` of it replaced by the gap law's, on the gap used
+        and the network's lead speed averaged over ``estimate_window_s``."""
         if self.sup.policy_blend <= 0:
             return plan_mps2
-        gap_mean, lead_mean = np.mean([x[1:] for x in self._recent], axis=0)
         # the lead's speed as the ego's plus the rate of the network's gap: the network's own lead speed
         # lagged 2 s behind a lead that sped up out of a right-angle turn (3.8 m/s for 5.5)
-        lead_speed = float(lead_mean) if net_gap_rate is None else v + net_gap_rate
-        law, _ = gap_policy_accel(float(gap_mean), v, lead_speed, 0.0)
+        lead_speed = lead_mean_mps if net_gap_rate is None else v + net_gap_rate
+        law, _ = gap_policy_accel(gap_mean_m, v, lead_speed, 0.0)
         return plan_mps2 + self.sup.policy_blend * (law - plan_mps2)
 
-    def _stop_behind(self, out: EngineOutput, gap: float, v: float, t_s: float) -> float:
+    def _stop_behind(self, gap: float, lead_v: float, lead_mean_mps: float, v: float, t_s: float) -> float:
         """The deceleration that stops the car ``lead_stop_margin_m`` behind where a braking lead will
-        stand (its network speed falls faster than ``lead_brake_mps2``, and keeps falling so) or behind a
-        standing lead (below ``lead_standing_mps``); +inf when neither, or when it is gentler than 1 m/s^2.
-        Call after :meth:`_blend_policy` (it reads the averages that one keeps)."""
-        lead_v = self._recent[-1][2]
+        stand (its network speed ``lead_v`` falls faster than ``lead_brake_mps2``, and keeps falling so)
+        or behind a standing lead (its averaged speed below ``lead_standing_mps``); +inf when neither, or
+        when it is gentler than 1 m/s^2."""
         self._lead_speeds, lead_a = _windowed_rate(self._lead_speeds, t_s, lead_v, self.sup.lead_brake_window_s)
         braking = self.sup.lead_brake_mps2 > 0 and lead_a is not None and lead_a < -self.sup.lead_brake_mps2
-        standing = np.mean([x[2] for x in self._recent]) < self.sup.lead_standing_mps
+        standing = lead_mean_mps < self.sup.lead_standing_mps
         if not (braking or standing) or v <= 0.1:
             return np.inf
         ahead_m = gap + (lead_v * lead_v / (2.0 * -lead_a) if braking else 0.0)  # to where the lead stands
         room_m = max(ahead_m - self.sup.lead_stop_margin_m, self.sup.lead_stop_room_share * ahead_m, 0.05)
         stop = -v * v / (2.0 * room_m)
         return stop if stop < -1.0 else np.inf
-
 
 def _windowed_rate(samples: list[tuple[float, float, float]], t_s: float, value: float, window_s: float,
                    weight: float = 1.0):
