@@ -172,6 +172,7 @@ def test_a_release_of_a_release_keeps_the_weights_and_their_run_and_records_the_
     assert a["released_from"] == b["released_from"] == str(ckpt)
     assert checkpoint_supervisor(second).policy_blend == 0.5 and checkpoint_supervisor(first).policy_blend == 0.0
 
+
 def test_the_onnxruntime_backend_runs_the_shipped_network_when_no_checkpoint_is_given(monkeypatch, capsys, tmp_path):
     import fisheye_follow.runtime.export as export
     from fisheye_follow.cli import main

@@ -330,7 +330,8 @@ class E2EAgent:
         """Brake if the gap or the time-to-collision is below the limits."""
         x, y, _ = out.lead_pose
         gap = straight_gap_m(float(x), float(y))
-        closing = v - max(out.lead_speed_mps, 0.0)
+        lead_v = max(float(out.lead_speed_mps), 0.0)
+        closing = v - lead_v
         # the network's lead speed lags a slowing lead by about a second; the rate of its own gap
         # estimate (a line over the window) does not
         self._net_gaps, net_gap_rate = _windowed_rate(self._net_gaps, t_s, gap, self.sup.range_rate_window_s)
@@ -351,7 +352,6 @@ class E2EAgent:
         self._gaps.append((t_s, gap))
         self.last_gap_m = gap
         ttc = gap / closing if closing > 0.1 else np.inf
-        lead_v = max(float(out.lead_speed_mps), 0.0)
         self._recent = [x for x in self._recent if t_s - x[0] < self.sup.estimate_window_s] + [(t_s, gap, lead_v)]
         gap_mean, lead_mean = (float(m) for m in np.mean([x[1:] for x in self._recent], axis=0))
         plan = a = self._blend_policy(cmd.accel_mps2, gap_mean, lead_mean, v, net_gap_rate)
@@ -408,8 +408,10 @@ class E2EAgent:
         stand (its network speed ``lead_v`` falls faster than ``lead_brake_mps2``, and keeps falling so)
         or behind a standing lead (its averaged speed below ``lead_standing_mps``); +inf when neither, or
         when it is gentler than 1 m/s^2."""
-        self._lead_speeds, lead_a = _windowed_rate(self._lead_speeds, t_s, lead_v, self.sup.lead_brake_window_s)
-        braking = self.sup.lead_brake_mps2 > 0 and lead_a is not None and lead_a < -self.sup.lead_brake_mps2
+        lead_a = None
+        if self.sup.lead_brake_mps2 > 0:  # the line fit only where it is used (every step of the hot path)
+            self._lead_speeds, lead_a = _windowed_rate(self._lead_speeds, t_s, lead_v, self.sup.lead_brake_window_s)
+        braking = lead_a is not None and lead_a < -self.sup.lead_brake_mps2
         standing = lead_mean_mps < self.sup.lead_standing_mps
         if not (braking or standing) or v <= 0.1:
             return np.inf
