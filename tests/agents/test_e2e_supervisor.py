@@ -407,12 +407,13 @@ def test_a_geometric_range_that_closes_in_step_by_step_is_kept_while_the_network
     assert agent.last_gap_m < 0.5 * straight_gap_m(11.0, 0.0)  # the network reads it twice as far
 
 
-def _at_gap(gap_m, lead_v):
-    """The network's lead straight ahead at this bumper gap and speed (no mask cells to range on)."""
+def _at_gap(gap_m, lead_v, lead_y_m=0.0):
+    """The network's lead this bumper gap ahead (straight ahead unless ``lead_y_m`` says how far to the
+    side) at this speed (no mask cells to range on)."""
     from fisheye_follow.protocol import EGO_CAR, LEAD_CAR
 
     x = gap_m + LEAD_CAR.rear_overhang_m + EGO_CAR.front_bumper_x_m
-    return EngineOutput(np.zeros((10, 2)), np.array([x, 0.0, 0.0]), lead_v, 1)
+    return EngineOutput(np.zeros((10, 2)), np.array([x, lead_y_m, 0.0]), lead_v, 1)
 
 
 def test_a_lead_whose_speed_falls_fast_is_stopped_behind_with_the_margin(tiny_config):
@@ -484,3 +485,20 @@ def test_the_stop_behind_a_standing_lead_keeps_a_share_of_the_way_as_braking_dis
             got[share] = agent._guard(cruise, _at_gap(gap, 0.2), v=v, t_s=0.05 * k).accel_mps2
     assert got[0.0] == -7.0  # the actuator's limit
     assert abs(got[0.5] - (-v * v / (2 * 0.5 * gap))) < 1e-9  # -5.3 m/s^2: half the way to the lead
+
+
+def test_a_lead_whose_pose_holds_still_is_stopped_behind_with_the_whole_margin(tiny_config):
+    gap, v = 3.0, 4.0  # as above: inside the margin, a standing lead
+    cruise = Command(accel_mps2=0.0, steer_rad=0.0)
+    got, used = {}, {}
+    for jump_m in (0.0, 0.1, 0.8):  # the network's lateral lead position alternates by +-jump_m
+        agent = _agent(tiny_config, lead_standing_mps=0.5, lead_stop_margin_m=4.5, lead_stop_room_share=0.5,
+                       lead_steady_lateral_m=0.3, min_gap_m=1.0, min_ttc_s=0.1, soft_ttc_s=0.1, headway_gap_m=0.0)
+        agent._ground_x = None
+        for k in range(12):
+            out = _at_gap(gap, 0.2, lead_y_m=jump_m * (-1) ** k)
+            got[jump_m] = agent._guard(cruise, out, v=v, t_s=0.05 * k).accel_mps2
+        used[jump_m] = agent.last_gap_m
+    assert got[0.0] == got[0.1] == -7.0  # a steady pose: the whole margin, as with no share
+    assert abs(got[0.8] - (-v * v / (2 * 0.5 * used[0.8]))) < 1e-9  # a jumping one: half the way
+    assert got[0.8] > -6.0

@@ -107,6 +107,12 @@ class SupervisorConfig:
     # where the lead will stand: on the dusk route the network read the gap 2.3 m short for a second (it
     # lifted a standing car with the lead), the margin asked for -7 m/s^2, and the car stood while the
     # lead drove away (lost at 1.22 km)
+    lead_steady_lateral_m: float = 0.0  # >0: the room share applies only while the network's lateral lead
+    # position scatters more than this (its standard deviation over estimate_window_s); a lead whose pose
+    # holds still is stopped behind with the whole margin. A car cannot jump sideways: in the braking
+    # scenarios the scatter stayed within 0.05 m, while out of the dusk turn, where the network read the
+    # gap 2.3 m short, the lead's lateral position jumped by up to 2.0 m from one step to the next
+    # (a scatter of 0.3-0.8 m from the first short reading on). 0: the room share always applies
 
 
 def supervisor_config(supervisor, checkpoint=None) -> "SupervisorConfig":
@@ -220,7 +226,8 @@ class E2EAgent:
         self._cells: list[tuple[float, int]] = []  # (t_s, lifted mask cells) over the last second
         self._net_gaps: list[tuple[float, float, float]] = []  # (t_s, the network's gap, 1) over the rate window
         self._lead_speeds: list[tuple[float, float, float]] = []  # (t_s, the network's lead speed, 1)
-        self._recent: list[tuple[float, float, float]] = []  # (t_s, gap used, lead speed) over estimate_window_s
+        self._recent: list[tuple[float, float, float, float]] = []  # (t_s, gap used, lead speed, lateral
+        # lead position) over estimate_window_s
         self._gaps: list[tuple[float, float]] = []  # (t_s, gap used) over the standstill memory
         self._standing_close = False  # latched: stopped close behind the lead
         self._standstill_armed = True  # the latch sets only when the car has come to rest since its last release
@@ -352,10 +359,13 @@ class E2EAgent:
         self._gaps.append((t_s, gap))
         self.last_gap_m = gap
         ttc = gap / closing if closing > 0.1 else np.inf
-        self._recent = [x for x in self._recent if t_s - x[0] < self.sup.estimate_window_s] + [(t_s, gap, lead_v)]
-        gap_mean, lead_mean = (float(m) for m in np.mean([x[1:] for x in self._recent], axis=0))
+        self._recent = [x for x in self._recent if t_s - x[0] < self.sup.estimate_window_s]
+        self._recent.append((t_s, gap, lead_v, float(y)))
+        recent = np.array([x[1:] for x in self._recent])
+        gap_mean, lead_mean = (float(m) for m in recent[:, :2].mean(axis=0))
+        steady = self.sup.lead_steady_lateral_m > 0 and float(recent[:, 2].std()) <= self.sup.lead_steady_lateral_m
         plan = a = self._blend_policy(cmd.accel_mps2, gap_mean, lead_mean, v, net_gap_rate)
-        a = min(a, self._stop_behind(gap, lead_v, lead_mean, v, t_s))
+        a = min(a, self._stop_behind(gap, lead_v, lead_mean, v, t_s, steady))
         room = max(gap - 0.5, 0.1)  # braking distance left, with half a metre to spare
         need = -closing * closing / (2 * room) if closing > 0 else -1.5
         if gap < self.sup.min_gap_m:  # this close, stop before the lead as if it stood (its speed reads
@@ -403,11 +413,13 @@ class E2EAgent:
         law, _ = gap_policy_accel(gap_mean_m, v, lead_speed, 0.0)
         return plan_mps2 + self.sup.policy_blend * (law - plan_mps2)
 
-    def _stop_behind(self, gap: float, lead_v: float, lead_mean_mps: float, v: float, t_s: float) -> float:
+    def _stop_behind(self, gap: float, lead_v: float, lead_mean_mps: float, v: float, t_s: float,
+                     steady: bool = False) -> float:
         """The deceleration that stops the car ``lead_stop_margin_m`` behind where a braking lead will
         stand (its network speed ``lead_v`` falls faster than ``lead_brake_mps2``, and keeps falling so)
         or behind a standing lead (its averaged speed below ``lead_standing_mps``); +inf when neither, or
-        when it is gentler than 1 m/s^2."""
+        when it is gentler than 1 m/s^2. ``steady``: the lead's pose holds still, and the braking
+        distance is not kept to ``lead_stop_room_share`` of the way."""
         lead_a = None
         if self.sup.lead_brake_mps2 > 0:  # the line fit only where it is used (every step of the hot path)
             self._lead_speeds, lead_a = _windowed_rate(self._lead_speeds, t_s, lead_v, self.sup.lead_brake_window_s)
@@ -416,7 +428,8 @@ class E2EAgent:
         if not (braking or standing) or v <= 0.1:
             return np.inf
         ahead_m = gap + (lead_v * lead_v / (2.0 * -lead_a) if braking else 0.0)  # to where the lead stands
-        room_m = max(ahead_m - self.sup.lead_stop_margin_m, self.sup.lead_stop_room_share * ahead_m, 0.05)
+        share = 0.0 if steady else self.sup.lead_stop_room_share
+        room_m = max(ahead_m - self.sup.lead_stop_margin_m, share * ahead_m, 0.05)
         stop = -v * v / (2.0 * room_m)
         return stop if stop < -1.0 else np.inf
 
