@@ -2,9 +2,10 @@
 # replaced by the gap law, and the stop-behind rule's room share kept only while the network's
 # lateral lead position scatters (a standard deviation over 0.5 s above 0.3 m). Braking from 3.5 and
 # 5 m/s (seeds 0-2): PBD 3.24 / 3.07 m, max e_long 1.49 / 1.77 m (gap_law.yaml: 1.73 / 1.82 m and
-# 2.69 / 2.75 m). But the dusk route (seed 0) was lost at 1.23 km with a collision: out of its last
+# 2.69 / 2.75 m). But the dusk route was lost: seed 0 at 1.23 km with a collision (out of its last
 # right-angle turn the network misreads a parked car as the lead for seconds, and any firmer braking
-# there ends badly. BENCHMARKS.md, "Firmer stops tried again" (session 18), has the variants.
+# there ends badly), seed 1 at its first stop (0.39 km, the lost-close latch held the car for good).
+# BENCHMARKS.md, "Firmer stops tried again" (session 18), has the variants and the traces.
 gap_growth_mps: 3.0
 geometric_agree_fraction: 0.5
 geometric_max_m: 5.0
