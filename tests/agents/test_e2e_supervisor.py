@@ -473,13 +473,17 @@ def test_a_lead_that_reads_standing_is_stopped_behind_with_the_margin(tiny_confi
             assert cmd.accel_mps2 > stop + 0.5, (standing_mps, lead_v)
 
 
+# the gap, time-to-collision and headway rules quiet, so that the stop-behind rule alone sets the command
+_OTHER_RULES_QUIET = dict(min_gap_m=1.0, min_ttc_s=0.1, soft_ttc_s=0.1, headway_gap_m=0.0)
+
+
 def test_the_stop_behind_a_standing_lead_keeps_a_share_of_the_way_as_braking_distance(tiny_config):
     gap, v = 3.0, 4.0  # inside the margin: without the share, the hardest braking there is
     cruise = Command(accel_mps2=0.0, steer_rad=0.0)
     got = {}
     for share in (0.0, 0.5):
         agent = _agent(tiny_config, lead_standing_mps=0.5, lead_stop_margin_m=4.5, lead_stop_room_share=share,
-                       min_gap_m=1.0, min_ttc_s=0.1, soft_ttc_s=0.1, headway_gap_m=0.0)  # the other rules quiet
+                       **_OTHER_RULES_QUIET)
         agent._ground_x = None
         for k in range(12):
             got[share] = agent._guard(cruise, _at_gap(gap, 0.2), v=v, t_s=0.05 * k).accel_mps2
@@ -493,7 +497,7 @@ def test_a_lead_whose_pose_holds_still_is_stopped_behind_with_the_whole_margin(t
     got, used = {}, {}
     for jump_m in (0.0, 0.1, 0.8):  # the network's lateral lead position alternates by +-jump_m
         agent = _agent(tiny_config, lead_standing_mps=0.5, lead_stop_margin_m=4.5, lead_stop_room_share=0.5,
-                       lead_steady_lateral_m=0.3, min_gap_m=1.0, min_ttc_s=0.1, soft_ttc_s=0.1, headway_gap_m=0.0)
+                       lead_steady_lateral_m=0.3, **_OTHER_RULES_QUIET)
         agent._ground_x = None
         for k in range(12):
             out = _at_gap(gap, 0.2, lead_y_m=jump_m * (-1) ** k)

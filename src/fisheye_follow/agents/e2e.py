@@ -30,7 +30,8 @@ replaces a share of the plan's acceleration by the following policy's gap law on
 (the network's plan holds the lead's speed but not the gap), and a lead whose estimated speed falls
 fast (``lead_brake_mps2``) or reads standing (``lead_standing_mps``) is stopped behind with
 ``lead_stop_margin_m`` to spare, as the expert does (braking over at least ``lead_stop_room_share``
-of the way, so that a gap read short does not stand the car).
+of the way, so that a gap read short does not stand the car; with ``lead_steady_lateral_m``, only
+while the lead's lateral position scatters).
 """
 
 from __future__ import annotations
@@ -335,8 +336,8 @@ class E2EAgent:
 
     def _guard(self, cmd: Command, out: EngineOutput, v: float, t_s: float = 0.0) -> Command:
         """Brake if the gap or the time-to-collision is below the limits."""
-        x, y, _ = out.lead_pose
-        gap = straight_gap_m(float(x), float(y))
+        x, y = float(out.lead_pose[0]), float(out.lead_pose[1])
+        gap = straight_gap_m(x, y)
         lead_v = max(float(out.lead_speed_mps), 0.0)
         closing = v - lead_v
         # the network's lead speed lags a slowing lead by about a second; the rate of its own gap
@@ -360,7 +361,7 @@ class E2EAgent:
         self.last_gap_m = gap
         ttc = gap / closing if closing > 0.1 else np.inf
         self._recent = [x for x in self._recent if t_s - x[0] < self.sup.estimate_window_s]
-        self._recent.append((t_s, gap, lead_v, float(y)))
+        self._recent.append((t_s, gap, lead_v, y))
         recent = np.array([x[1:] for x in self._recent])
         gap_mean, lead_mean = (float(m) for m in recent[:, :2].mean(axis=0))
         steady = self.sup.lead_steady_lateral_m > 0 and float(recent[:, 2].std()) <= self.sup.lead_steady_lateral_m
@@ -404,7 +405,8 @@ class E2EAgent:
     def _blend_policy(self, plan_mps2: float, gap_mean_m: float, lead_mean_mps: float, v: float,
                       net_gap_rate: float | None) -> float:
         """The plan's acceleration with ``policy_blend`` of it replaced by the gap law's, on the gap used
-        and the network's lead speed averaged over ``estimate_window_s``."""
+        averaged over ``estimate_window_s`` and the lead's speed taken as the ego's plus the rate of the
+        network's gap (the averaged network lead speed while that rate is not known yet)."""
         if self.sup.policy_blend <= 0:
             return plan_mps2
         # the lead's speed as the ego's plus the rate of the network's gap: the network's own lead speed
@@ -414,7 +416,7 @@ class E2EAgent:
         return plan_mps2 + self.sup.policy_blend * (law - plan_mps2)
 
     def _stop_behind(self, gap: float, lead_v: float, lead_mean_mps: float, v: float, t_s: float,
-                     steady: bool = False) -> float:
+                     steady: bool) -> float:
         """The deceleration that stops the car ``lead_stop_margin_m`` behind where a braking lead will
         stand (its network speed ``lead_v`` falls faster than ``lead_brake_mps2``, and keeps falling so)
         or behind a standing lead (its averaged speed below ``lead_standing_mps``); +inf when neither, or
@@ -432,6 +434,7 @@ class E2EAgent:
         room_m = max(ahead_m - self.sup.lead_stop_margin_m, share * ahead_m, 0.05)
         stop = -v * v / (2.0 * room_m)
         return stop if stop < -1.0 else np.inf
+
 
 def _windowed_rate(samples: list[tuple[float, float, float]], t_s: float, value: float, window_s: float,
                    weight: float = 1.0):
