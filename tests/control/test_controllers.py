@@ -3,7 +3,7 @@ import math
 import numpy as np
 
 from fisheye_follow.control.longitudinal import gap_policy_accel, jerk_limited
-from fisheye_follow.control.pure_pursuit import pure_pursuit_steer, target_on_path
+from fisheye_follow.control.pure_pursuit import points_along_path, pure_pursuit_steer, target_on_path
 from fisheye_follow.protocol import FOLLOWING_POLICY
 
 
@@ -24,6 +24,26 @@ def test_target_on_path_edge_cases():
     # points behind the closest one are ignored
     path = np.array([[-5.0, 0.0], [-1.0, 0.0], [0.0, 0.0], [4.0, 1.0]])
     assert target_on_path(path, 3.0)[0] > 0
+
+
+def test_points_along_a_path_start_at_the_rear_axles_projection_and_keep_arc_length():
+    # a straight path 1 m to the left, from behind the car: the projection is (0, 1)
+    path = np.stack([np.linspace(-5.0, 5.0, 11), np.ones(11)], 1)
+    np.testing.assert_allclose(points_along_path(path, np.array([1.0, 2.5, 8.0])),
+                               [[0.0, 1.0], [1.0, 1.0], [2.5, 1.0], [8.0, 1.0]], atol=1e-12)  # on past its end
+    # a path that begins ahead of the car is joined to it by a straight line
+    ahead = np.array([[3.0, 4.0], [3.0, 10.0]])
+    np.testing.assert_allclose(points_along_path(ahead, np.array([5.0, 7.0])), [[0, 0], [3, 4], [3, 6]], atol=1e-12)
+    # a left circle through the rear axle: the points are on it, at the arc lengths asked for
+    r = 10.0
+    phi = np.linspace(-0.5, 1.5, 401)
+    circle = np.stack([r * np.sin(phi), r * (1 - np.cos(phi))], 1)
+    s = np.array([2.0, 6.0, 12.0])
+    got = points_along_path(circle, s)
+    np.testing.assert_allclose(got[1:], np.stack([r * np.sin(s / r), r * (1 - np.cos(s / r))], 1), atol=2e-3)
+    # a single point straight ahead; a degenerate path of one point at the car
+    np.testing.assert_allclose(points_along_path(np.array([[4.0, 0.0]]), np.array([1.0])), [[0, 0], [1, 0]])
+    np.testing.assert_allclose(points_along_path(np.zeros((1, 2)), np.array([2.0])), [[0, 0], [2, 0]])
 
 
 def test_gap_law_signs_and_safety_brake():

@@ -38,6 +38,38 @@ def target_on_path(path_xy_ego: np.ndarray, distance_m: float) -> np.ndarray | N
     return p0 + w * (p1 - p0)
 
 
+def points_along_path(path_xy_ego: np.ndarray, distances_m: np.ndarray) -> np.ndarray:
+    """Points ``(1 + K, 2)`` on a path at arc lengths ``0, distances_m (K,)`` from the rear axle's
+    projection onto it (m, ego frame).
+
+    ``path_xy_ego (M, 2)`` is ordered along the direction of travel (M >= 1). A path that begins
+    ahead of the rear axle is joined to it by a straight line; beyond its end the points continue
+    in the direction of its last segment (straight ahead for a single point).
+    """
+    p = np.asarray(path_xy_ego, np.float64).reshape(-1, 2)
+    if p[0, 0] > 0.0:  # the path starts ahead: the car must get there first
+        p = np.concatenate([np.zeros((1, 2)), p])
+    seg_vec = np.diff(p, axis=0)
+    seg = np.hypot(seg_vec[:, 0], seg_vec[:, 1])
+    keep = seg > 1e-6
+    p = np.concatenate([p[:1], p[1:][keep]])
+    seg_vec, seg = seg_vec[keep], seg[keep]
+    if len(seg) == 0:
+        return np.stack([p[0] + [d, 0.0] for d in np.concatenate([[0.0], distances_m])])
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    # the rear axle's projection: the nearest point over all segments
+    t = np.clip(-(p[:-1] * seg_vec).sum(1) / seg ** 2, 0.0, 1.0)
+    near = p[:-1] + t[:, None] * seg_vec
+    k = int(np.argmin(np.hypot(near[:, 0], near[:, 1])))
+    s = cum[k] + t[k] * seg[k] + np.concatenate([[0.0], np.asarray(distances_m, np.float64)])
+    out = np.stack([np.interp(s, cum, p[:, 0]), np.interp(s, cum, p[:, 1])], 1)
+    beyond = s > cum[-1]
+    if beyond.any():
+        u = seg_vec[-1] / seg[-1]
+        out[beyond] = p[-1] + (s[beyond] - cum[-1])[:, None] * u
+    return out
+
+
 def pure_pursuit_steer(target_xy_ego, wheelbase_m: float) -> float:
     """Steering angle (rad, positive left) whose arc from the rear axle passes through the target."""
     x, y = float(target_xy_ego[0]), float(target_xy_ego[1])

@@ -38,7 +38,10 @@ class WaypointFollower:
     def __init__(self, config: WaypointFollowerConfig = WaypointFollowerConfig()):
         self.cfg = config
 
-    def command(self, waypoints_ego: np.ndarray, v_mps: float, yaw_rate_radps: float = 0.0) -> Command:
+    def command(self, waypoints_ego: np.ndarray, v_mps: float, yaw_rate_radps: float = 0.0,
+                steer_path_ego: np.ndarray | None = None) -> Command:
+        """``waypoints_ego (K, 2)``: the plan; ``steer_path_ego (M, 2)``: a polyline to steer on instead
+        of the plan's (which starts at the rear axle), ordered along the direction of travel."""
         wp = np.asarray(waypoints_ego, np.float64)
         c = self.cfg
         speeds = implied_speeds(wp)
@@ -55,7 +58,8 @@ class WaypointFollower:
         dyaw = yaw_rate_radps * c.delay_s
         px, py = d * math.cos(0.5 * dyaw), d * math.sin(0.5 * dyaw)
         cs, sn = math.cos(dyaw), math.sin(dyaw)
-        rel = np.concatenate([np.zeros((1, 2)), wp]) - [px, py]
+        along = np.concatenate([np.zeros((1, 2)), wp]) if steer_path_ego is None else np.asarray(steer_path_ego)
+        rel = along - [px, py]
         path = np.stack([cs * rel[:, 0] + sn * rel[:, 1], -sn * rel[:, 0] + cs * rel[:, 1]], 1)
         target = target_on_path(path, lookahead_m(max(v_mps, v_target)))
         steer = 0.0 if target is None or np.hypot(*target) < 0.3 else pure_pursuit_steer(target, EGO_CAR.wheelbase_m)
