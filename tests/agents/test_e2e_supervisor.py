@@ -506,3 +506,98 @@ def test_a_lead_whose_pose_holds_still_is_stopped_behind_with_the_whole_margin(t
     assert got[0.0] == got[0.1] == -7.0  # a steady pose: the whole margin, as with no share
     assert abs(got[0.8] - (-v * v / (2 * 0.5 * used[0.8]))) < 1e-9  # a jumping one: half the way
     assert got[0.8] > -6.0
+
+
+def test_the_mask_bearing_is_the_mean_azimuth_of_the_largest_blob_and_on_bearing_keeps_the_distance(tiny_config):
+    from fisheye_follow.agents.mask_range import blob_bearing, cell_azimuths, on_bearing
+
+    az, cam_xy = cell_azimuths(tiny_config().model)
+    rows = np.flatnonzero(np.isfinite(az).all(1))
+    r, mid = rows[len(rows) // 2], az.shape[1] // 2
+    assert abs(az[r, mid]) < np.radians(10) and az[r, mid - 4] > az[r, mid] > az[r, mid + 4]  # + is left
+    keep = np.zeros(az.shape, bool)
+    keep[r:r + 2, mid - 6:mid - 3] = True  # the lead, left of the axis
+    keep[r, mid + 5] = True  # a stray cell
+    assert blob_bearing(keep, az) == pytest.approx(float(az[r:r + 2, mid - 6:mid - 3].mean()))
+    assert blob_bearing(np.zeros_like(keep), az) is None
+    x, y = on_bearing((10.0, 0.0), 0.3, cam_xy)
+    assert np.hypot(x - cam_xy[0], y - cam_xy[1]) == pytest.approx(np.hypot(10.0 - cam_xy[0], cam_xy[1]))
+    assert np.arctan2(y - cam_xy[1], x - cam_xy[0]) == pytest.approx(0.3)
+
+
+def _lead_seen_at(agent, lead_xy, v=4.0, net_y_m=None):
+    """The lead at ``lead_xy`` (ego frame): a mask cell at its bearing and the network's pose there (or
+    ``net_y_m`` to the side), and a plan straight ahead at ``v``."""
+    az = agent._azimuth
+    want = np.arctan2(lead_xy[1] - agent._camera_xy[1], lead_xy[0] - agent._camera_xy[0])
+    r, c = np.unravel_index(np.nanargmin(np.abs(az - want)), az.shape)
+    keep = np.zeros(az.shape, bool)
+    keep[r, c] = True
+    plan = np.stack([v * 0.3 * np.arange(1, 11), np.zeros(10)], 1)
+    y = lead_xy[1] if net_y_m is None else net_y_m
+    return EngineOutput(plan, np.array([lead_xy[0], y, 0.0]), v, 1, keep=keep)
+
+
+def _drive_behind(agent, out, seconds=3.5, v=4.0, dt=0.05):
+    """Steps ``agent`` on ``out`` each step while odometry moves it along y = 0 at ``v``; the last
+    command and the path it steered on."""
+    from fisheye_follow.agents.base import Observation
+    from fisheye_follow.sim.odometry import OdometryReading
+
+    agent.engine.step = lambda *a, **kw: out
+    for k in range(int(round(seconds / dt))):
+        odo = OdometryReading(t=dt * k, pose_odom=(v * dt * k, 0.0, 0.0), speed_mps=v, yaw_rate_radps=0.0)
+        cmd = agent.step(Observation(image=None, t_s=dt * k, odometry=odo))
+    return cmd, agent.last_steer_path
+
+
+def test_the_trail_blend_steers_onto_the_path_the_lead_drove_where_the_plan_runs_beside_it(tiny_config):
+    """The plan runs straight ahead, 1 m right of the line the lead drives (seen 10 m ahead for 3.5 s:
+    its trail reaches back past the car). The plan's own steering stays straight; the trail's steers
+    the car left onto the lead's line, where the mask's bearing puts it when the mask is trusted at
+    every angle (the network's pose reads the lead 0.4 m to the left)."""
+    agent = _agent(tiny_config)
+    cmd, path = _drive_behind(agent, _lead_seen_at(agent, (10.0, 1.0), net_y_m=0.4))
+    assert path is None and cmd.steer_rad == pytest.approx(0.0, abs=1e-9)
+    agent = _agent(tiny_config, trail_blend=1.0, trail_mask_bearing_deg=0.0)
+    cmd, path = _drive_behind(agent, _lead_seen_at(agent, (10.0, 1.0), net_y_m=0.4))
+    assert path[0, 0] == pytest.approx(0.0, abs=0.3)
+    assert 0.8 < path[0, 1] < 1.2 and np.all(np.abs(path[:, 1] - path[0, 1]) < 0.3)
+    assert cmd.steer_rad > 0.05
+
+
+def test_near_the_axis_the_trail_takes_the_networks_bearing_and_off_it_the_masks(tiny_config):
+    """A lead 2 degrees off the axis joins the trail on the network's bearing (there the mask's blob
+    may hold a parked car beside the lead); one 30 degrees off on the mask's (there the network's bearing
+    fell 10-35 degrees short)."""
+    for lead, net_y, want_y in (((10.0, 0.3), -0.5, -0.5), ((8.0, 5.0), 3.5, 5.0)):
+        agent = _agent(tiny_config, trail_blend=1.0, trail_mask_bearing_deg=10.0)
+        out = _lead_seen_at(agent, lead, net_y_m=net_y)
+        _drive_behind(agent, out, seconds=0.5)
+        head = agent._trail.trail_ego((4.0 * 0.45, 0.0, 0.0))[0]  # the lead now, in the last step's frame
+        cam = agent._camera_xy
+        r = np.hypot(lead[0] - cam[0], net_y - cam[1])
+        want = np.arctan2(want_y - cam[1], lead[0] - cam[0])
+        got = np.arctan2(head[1] - cam[1], head[0] - cam[0])
+        assert np.hypot(head[0] - cam[0], head[1] - cam[1]) == pytest.approx(r, abs=0.05)
+        assert abs(got - want) < np.radians(3.5)  # the mask's cell is the nearest to the lead's bearing
+
+
+def test_a_geometric_range_far_off_the_axis_is_left_out_when_asked(tiny_config):
+    gx_agent = _agent(tiny_config)
+    az = gx_agent._azimuth
+    gx = gx_agent._ground_x
+    r = int(np.flatnonzero(np.isfinite(gx[:, gx.shape[1] // 2]))[0]) + 1
+    off = np.flatnonzero(np.isfinite(gx[r]) & (np.abs(az[r]) > np.radians(20)) & (gx[r] > 4.0))
+    assert off.size
+    keep = np.zeros(gx.shape, bool)
+    keep[r, off[0]] = True
+    out = EngineOutput(np.zeros((10, 2)), np.array([9.0, 0, 0]), 4.0, 1, keep=keep)
+    assert gx_agent._geometric_gap(out, 0.0) == pytest.approx(gx[r, off[0]] - 3.6, abs=0.01)
+    gated = _agent(tiny_config, geometric_max_bearing_deg=10.0)
+    assert gated._geometric_gap(out, 0.0) is None
+    keep[:] = False
+    on_axis = int(np.nanargmin(np.abs(az[r])))
+    keep[r, on_axis] = True
+    assert gated._geometric_gap(EngineOutput(np.zeros((10, 2)), np.array([9.0, 0, 0]), 4.0, 1, keep=keep),
+                                0.0) == pytest.approx(gx[r, on_axis] - 3.6, abs=0.01)

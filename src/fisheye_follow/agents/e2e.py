@@ -32,21 +32,30 @@ fast (``lead_brake_mps2``) or reads standing (``lead_standing_mps``) is stopped 
 ``lead_stop_margin_m`` to spare, as the expert does (braking over at least ``lead_stop_room_share``
 of the way, so that a gap read short does not stand the car; with ``lead_steady_lateral_m``, only
 while the lead's lateral position scatters).
+
+A lateral aid, off by default and on in the shipped file's settings: with ``trail_blend`` the car
+steers on the path the lead drove as the agent saw it (the lead's positions kept in the odometry
+frame: the network's distance, on the network's bearing near the axis and the mask's off it), not
+on the plan's path, which runs parallel to the lead's path and cuts the turns.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
 from ..control.longitudinal import gap_policy_accel
+from ..control.pure_pursuit import points_along_path
 from ..control.waypoint_follower import WaypointFollower
 from ..protocol import ACTUATOR_LIMITS, EGO_CAR, STANDING_MPS, straight_gap_m
 from ..runtime.engine import EngineOutput, StreamingEngine
 from ..sim.vehicle_dynamics import Command
 from .base import Observation
-from .mask_range import largest_blob, mask_ground_range, nearest_ground_cell, row_step, upsampled_mask
+from .mask_range import (blob_bearing, cell_azimuths, largest_blob, mask_ground_range, nearest_ground_cell,
+                         on_bearing, row_step, upsampled_mask)
+from .planner import LeadTrail, PlannerConfig
 
 
 @dataclass(frozen=True)
@@ -87,6 +96,10 @@ class SupervisorConfig:
     # lead metres too far (the shipped one read 6-8 m at 1-3 m) would otherwise have it left out; 0: always used
     range_substride: int = 0  # >0: range on the mask logits bilinearly upsampled to cells of this many
     # pixels (the rows of the feature stride are 1.8 m apart at 4-6 m); 0: on the feature cells
+    geometric_max_bearing_deg: float = 0.0  # >0: the geometric range is used only for a mask whose largest
+    # blob lies within this angle of the car's axis (seen obliquely, the base nearest the car is the lead's
+    # corner: 27-28 degrees off the axis in the roundabout it read 4.1 m for a gap of 6.5-6.9 m, and
+    # braked the car behind the lead). 0: at any bearing
     range_rate_weighted: bool = False  # the geometric range's line fit weighs each reading by one over the
     # spacing of its row (a far row spans metres of road: a jump from it to a near row is not a speed)
     policy_blend: float = 0.0  # >0: this share of the plan's acceleration is replaced by the following
@@ -114,6 +127,19 @@ class SupervisorConfig:
     # scenarios the scatter stayed within 0.05 m, while out of the dusk turn, where the network read the
     # gap 2.3 m short, the lead's lateral position jumped by up to 2.0 m from one step to the next
     # (a scatter of 0.3-0.8 m from the first short reading on). 0: the room share always applies
+    trail_blend: float = 0.0  # >0: the car steers on a path moved this share of the way from the plan onto
+    # the lead's trail, each waypoint at its arc length along the trail from the car's projection on it.
+    # The trail keeps the lead's positions in the odometry frame (smoothed as the multi-stage planner's
+    # input is): the network's distance to the lead, off the axis on the bearing of the mask's largest blob
+    # (the camera model's rays; 30-70 degrees off the axis the network's own bearing read 10-35 degrees too
+    # near it, and a trail of it lost the lead in the roundabout). The plan runs parallel to the lead's path
+    # and cuts turns (1.5 m inside the roundabout). 0: off
+    trail_mask_bearing_deg: float = 10.0  # the trail's positions take the network's own bearing of the lead
+    # within half this angle of the axis, the mask's beyond it, and a linear mix between: near the axis the
+    # network's bearing is within 1 degree, while the mask's largest blob can take in a parked car beside
+    # the lead (in narrow, 20 cm beside its path, it pulled the bearing 4-10 degrees aside; the car hit it)
+    trail_agree_deg: float = 0.0  # >0: where the network's bearing counts (the mix above), a position whose
+    # mask bearing differs from it by more than this is left out of the trail. 0: all kept
 
 
 def supervisor_config(supervisor, checkpoint=None) -> "SupervisorConfig":
@@ -212,14 +238,18 @@ class E2EAgent:
                                if sub else None)
         hf, wf = self.engine.cfg.feature_size
         self._n_cells = hf * wf
+        self._azimuth, self._camera_xy = cell_azimuths(self.engine.cfg)
+        self._trail = LeadTrail(PlannerConfig())  # for trail_blend
         self.reset()
 
     def reset(self) -> None:
         self.engine.reset()
+        self._trail.reset()
         self.last_seen_t: float | None = None
         self.last_cmd = Command(0.0, 0.0)
         self.interventions = {"ttc_or_gap": 0, "lead_lost": 0, "fault": 0}
         self.last_output: EngineOutput | None = None
+        self.last_steer_path: np.ndarray | None = None  # (M, 2) ego frame, with trail_blend (pictures, traces)
         self.last_gap_m: float | None = None
         self._ranges: list[tuple[float, float, float]] = []  # (t_s, geometric gap, fit weight) over the rate window
         self._range_rate = 0.0  # d(gap)/dt (m/s; negative: closing)
@@ -240,6 +270,7 @@ class E2EAgent:
         self.last_output = out
         v = float(odo.speed_mps) if np.isfinite(odo.speed_mps) else 0.0
         yaw_rate = float(odo.yaw_rate_radps) if np.isfinite(odo.yaw_rate_radps) else 0.0
+        self._extend_trail(out, obs)
         waypoints = self._waypoints(out, obs)
         seen = waypoints is not None and out.mask_cells > 0 and not self._vanishing(out.mask_cells, obs.t_s, v)
         if seen:
@@ -247,7 +278,8 @@ class E2EAgent:
         if waypoints is None:
             self.interventions["fault"] += 1
             return self._slow_down(v)
-        cmd = self.follower.command(waypoints, v, yaw_rate)
+        self.last_steer_path = self._steer_path(waypoints, odo.pose_odom)
+        cmd = self.follower.command(waypoints, v, yaw_rate, self.last_steer_path)
         if self.sup.enabled:
             lost_for = obs.t_s - (self.last_seen_t if self.last_seen_t is not None else obs.t_s)
             close = self.last_gap_m is not None and self.last_gap_m < self.sup.lost_close_gap_m
@@ -281,6 +313,38 @@ class E2EAgent:
                 "gap_used_m": self.last_gap_m, "geometric_gap_m": geo, "range_rate_mps": self._range_rate,
                 "lost_close": self._lost_close, "standing_close": self._standing_close,
                 "accel_mps2": self.last_cmd.accel_mps2, "steer_rad": self.last_cmd.steer_rad}
+
+    def _extend_trail(self, out: EngineOutput, obs: Observation) -> None:
+        """With ``trail_blend``, a lead seen this step joins the trail: the network's distance to it, on
+        the network's bearing near the axis and the mask's off it (``trail_mask_bearing_deg``)."""
+        if (not self.sup.enabled or self.sup.trail_blend <= 0.0 or out.lead_pose is None or out.keep is None
+                or out.mask_cells == 0 or out.keep.shape != self._azimuth.shape):
+            return
+        mask_bearing = blob_bearing(out.keep, self._azimuth)
+        if mask_bearing is None:
+            return
+        x, y = float(out.lead_pose[0]), float(out.lead_pose[1])
+        own = math.atan2(y - self._camera_xy[1], x - self._camera_xy[0])
+        half = 0.5 * math.radians(self.sup.trail_mask_bearing_deg)
+        w = min(max((abs(own) - half) / half, 0.0), 1.0) if half > 0 else 1.0
+        agree = self.sup.trail_agree_deg
+        if agree > 0.0 and w < 1.0 and abs(mask_bearing - own) > math.radians(agree):
+            return
+        lead_xy = on_bearing((x, y), (1.0 - w) * own + w * mask_bearing, self._camera_xy)
+        self._trail.add(obs.t_s, obs.odometry.pose_odom, lead_xy)
+
+    def _steer_path(self, waypoints: np.ndarray, odom_pose) -> np.ndarray | None:
+        """The path to steer on with ``trail_blend`` (``(1 + K, 2)`` ego frame), None without it (the plan's)."""
+        b = self.sup.trail_blend
+        if not self.sup.enabled or b <= 0.0 or len(self._trail) == 0:
+            return None
+        trail = self._trail.trail_ego(odom_pose)  # head (the lead now) first
+        head_m = float(np.hypot(*trail[0]))
+        seg = np.hypot(*np.diff(trail, axis=0).T)
+        n = 1 + int(np.searchsorted(np.cumsum(seg), 2.0 * head_m + 5.0))  # none that loops back near the car
+        plan = np.concatenate([np.zeros((1, 2)), np.asarray(waypoints, np.float64)])
+        dist = np.cumsum(np.hypot(*np.diff(plan, axis=0).T))
+        return (1.0 - b) * plan + b * points_along_path(trail[:n][::-1], dist)
 
     def _waypoints(self, out: EngineOutput, obs: Observation) -> np.ndarray | None:
         """The plan to follow, None on a fault (the multi-stage agent plans here from the explicit outputs)."""
@@ -319,10 +383,13 @@ class E2EAgent:
         if out.keep is None or self._ground_x is None or out.keep.shape != self._ground_x.shape:
             return None
         mask, grid = out.keep, self._ground_x
+        max_bearing = np.radians(self.sup.geometric_max_bearing_deg)
+        bearing = blob_bearing(mask, self._azimuth) if max_bearing > 0.0 else 0.0
         if self._ground_x_fine is not None and out.mask_logits is not None:
             grid = self._ground_x_fine
             mask = upsampled_mask(out.mask_logits, out.keep, grid.shape, self.engine.cfg.mask_threshold)
-        cell = nearest_ground_cell(mask, grid)
+        off_axis = bearing is None or abs(bearing) > max_bearing > 0.0
+        cell = None if off_axis else nearest_ground_cell(mask, grid)
         if cell is None:
             self._ranges.clear()
             self._range_rate = 0.0

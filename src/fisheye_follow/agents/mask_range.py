@@ -69,20 +69,50 @@ def largest_blob(keep: np.ndarray) -> np.ndarray:
     return labels == (int(np.argmax(sizes)) + 1)
 
 
-def mask_ground_range(cfg, clearance_m: float = 0.0, stride: int | None = None) -> np.ndarray | None:
-    """``(H / stride, W / stride)`` forward distance (m, ego frame) at which the ray of each cell of
-    the network's image (``stride`` pixels; the feature stride by default) meets the plane
-    ``clearance_m`` above the road (NaN for rays at or above the horizon, or outside the lens)."""
+def _cell_rays(cfg, stride: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rays ``(H / stride, W / stride, 3)`` (vehicle frame) of the network image's cells, their
+    validity (inside the lens) and the camera's position ``(3,)`` (m, vehicle frame)."""
     from ..camera.default import default_rig
 
     w, h = cfg.image_size
     rig = default_rig().resized(w, h)
     rays, valid = rig.pixel_grid_rays_vehicle(stride or cfg.feature_stride)
-    rays = np.asarray(rays, np.float64)
-    cam = rig.mount.position_vehicle_m
+    return np.asarray(rays, np.float64), np.asarray(valid, bool), np.asarray(rig.mount.position_vehicle_m, np.float64)
+
+
+def mask_ground_range(cfg, clearance_m: float = 0.0, stride: int | None = None) -> np.ndarray | None:
+    """``(H / stride, W / stride)`` forward distance (m, ego frame) at which the ray of each cell of
+    the network's image (``stride`` pixels; the feature stride by default) meets the plane
+    ``clearance_m`` above the road (NaN for rays at or above the horizon, or outside the lens)."""
+    rays, valid, cam = _cell_rays(cfg, stride)
     with np.errstate(invalid="ignore", divide="ignore"):
         t = -(cam[2] - clearance_m) / rays[..., 2]
     x = cam[0] + t * rays[..., 0]
-    x[~np.asarray(valid, bool) | ~(rays[..., 2] < -1e-3)] = np.nan
+    x[~valid | ~(rays[..., 2] < -1e-3)] = np.nan
     return x
 
+
+def cell_azimuths(cfg) -> tuple[np.ndarray, tuple[float, float]]:
+    """The azimuth (rad, ego frame, + left) of each feature cell's ray ``(Hf, Wf)``, NaN outside the
+    lens, and the camera's ``(x, y)`` (m, ego frame) the rays leave from."""
+    rays, valid, cam = _cell_rays(cfg)
+    az = np.arctan2(rays[..., 1], rays[..., 0])
+    az[~valid] = np.nan
+    return az, (float(cam[0]), float(cam[1]))
+
+
+def blob_bearing(keep: np.ndarray, azimuth: np.ndarray) -> float | None:
+    """The mean azimuth (rad) of the cells of ``keep``'s largest blob (``azimuth`` from
+    :func:`cell_azimuths`); None for an empty mask. Against the bearing of the lead's rear axle in the
+    roundabout and the U-turn (means over 10-degree bins): within 2 degrees up to 70 degrees off the
+    axis, where the network's own lead pose read 10-35 degrees too near the axis beyond 30."""
+    a = azimuth[largest_blob(keep)]
+    a = a[np.isfinite(a)]
+    return float(a.mean()) if len(a) else None
+
+
+def on_bearing(point_xy, bearing_rad: float, origin_xy) -> tuple[float, float]:
+    """``point_xy`` moved onto the ray from ``origin_xy`` at ``bearing_rad``, keeping its distance from
+    ``origin_xy`` (m, ego frame)."""
+    r = math.hypot(point_xy[0] - origin_xy[0], point_xy[1] - origin_xy[1])
+    return origin_xy[0] + r * math.cos(bearing_rad), origin_xy[1] + r * math.sin(bearing_rad)

@@ -20,7 +20,7 @@ import cv2
 import numpy as np
 
 from ..protocol import DT_S
-from .frames import VideoWriter, WAYPOINT_RGB, depth_colour, draw_waypoints, grid, label, mask_overlay
+from .frames import STEER_PATH_RGB, VideoWriter, WAYPOINT_RGB, depth_colour, draw_waypoints, grid, label, mask_overlay
 
 LEAD_RGB = (242, 194, 0)
 
@@ -119,6 +119,9 @@ class EpisodeVideo:
             keep = out.keep if out.keep is not None else np.zeros((1, 1), bool)
             mask = cv2.resize(keep.astype(np.uint8), (w, h), interpolation=cv2.INTER_NEAREST)
             view = mask_overlay(frame.rgb, mask)
+            steer_path = getattr(self.agent, "last_steer_path", None)
+            if steer_path is not None:
+                view = draw_waypoints(view, self.rig, steer_path, colour=STEER_PATH_RGB, radius=2)
             if out.waypoints is not None:
                 view = draw_waypoints(view, self.rig, out.waypoints)
             fid = engine.frame_id

@@ -9,6 +9,7 @@ import numpy as np
 
 LEAD_MASK_RGB = (255, 40, 200)
 WAYPOINT_RGB = (40, 255, 80)
+STEER_PATH_RGB = (255, 220, 40)  # the path the car steers on when it is not the plan's (trail_blend)
 
 
 def depth_colour(depth_m: np.ndarray, max_m: float = 40.0) -> np.ndarray:
