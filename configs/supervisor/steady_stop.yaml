@@ -15,3 +15,6 @@ lead_standing_mps: 0.5
 lead_stop_margin_m: 4.5
 lead_stop_room_share: 0.5
 lead_steady_lateral_m: 0.3
+trail_blend: 0.0  # session 18's variant on either release (see gap_law.yaml)
+geometric_max_bearing_deg: 0.0
+trail_agree_deg: 0.0

@@ -133,7 +133,7 @@ class SupervisorConfig:
     # input is): the network's distance to the lead, off the axis on the bearing of the mask's largest blob
     # (the camera model's rays; 30-70 degrees off the axis the network's own bearing read 10-35 degrees too
     # near it, and a trail of it lost the lead in the roundabout). The plan runs parallel to the lead's path
-    # and cuts turns (1.5 m inside the roundabout). 0: off
+    # and cuts turns (up to 1.7 m inside the roundabout). 0: off
     trail_mask_bearing_deg: float = 10.0  # the trail's positions take the network's own bearing of the lead
     # within half this angle of the axis, the mask's beyond it, and a linear mix between: near the axis the
     # network's bearing is within 1 degree, while the mask's largest blob can take in a parked car beside
