@@ -254,6 +254,7 @@ class E2EAgent:
         self._ranges: list[tuple[float, float, float]] = []  # (t_s, geometric gap, fit weight) over the rate window
         self._range_rate = 0.0  # d(gap)/dt (m/s; negative: closing)
         self._geo_of: tuple = (None, None, None)  # (output, t_s, its geometric gap) of the last call
+        self._bearing_of: tuple = (None, None, None)  # (output, t_s, its mask bearing) of the last call
         self._cells: list[tuple[float, int]] = []  # (t_s, lifted mask cells) over the last second
         self._net_gaps: list[tuple[float, float, float]] = []  # (t_s, the network's gap, 1) over the rate window
         self._lead_speeds: list[tuple[float, float, float]] = []  # (t_s, the network's lead speed, 1)
@@ -317,10 +318,9 @@ class E2EAgent:
     def _extend_trail(self, out: EngineOutput, obs: Observation) -> None:
         """With ``trail_blend``, a lead seen this step joins the trail: the network's distance to it, on
         the network's bearing near the axis and the mask's off it (``trail_mask_bearing_deg``)."""
-        if (not self.sup.enabled or self.sup.trail_blend <= 0.0 or out.lead_pose is None or out.keep is None
-                or out.mask_cells == 0 or out.keep.shape != self._azimuth.shape):
+        if not self.sup.enabled or self.sup.trail_blend <= 0.0 or out.lead_pose is None or out.mask_cells == 0:
             return
-        mask_bearing = blob_bearing(out.keep, self._azimuth)
+        mask_bearing = self._mask_bearing(out, obs.t_s)
         if mask_bearing is None:
             return
         x, y = float(out.lead_pose[0]), float(out.lead_pose[1])
@@ -332,6 +332,14 @@ class E2EAgent:
             return
         lead_xy = on_bearing((x, y), (1.0 - w) * own + w * mask_bearing, self._camera_xy)
         self._trail.add(obs.t_s, obs.odometry.pose_odom, lead_xy)
+
+    def _mask_bearing(self, out: EngineOutput, t_s: float) -> float | None:
+        """The bearing (rad) of the largest blob of ``out``'s mask, None without one; computed once per
+        step (the trail and the geometric range's bearing limit both ask for it)."""
+        if self._bearing_of[0] is not out or self._bearing_of[1] != t_s:
+            ok = out.keep is not None and out.keep.shape == self._azimuth.shape
+            self._bearing_of = (out, t_s, blob_bearing(out.keep, self._azimuth) if ok else None)
+        return self._bearing_of[2]
 
     def _steer_path(self, waypoints: np.ndarray, odom_pose) -> np.ndarray | None:
         """The path to steer on with ``trail_blend`` (``(1 + K, 2)`` ego frame), None without it (the plan's)."""
@@ -384,7 +392,7 @@ class E2EAgent:
             return None
         mask, grid = out.keep, self._ground_x
         max_bearing = np.radians(self.sup.geometric_max_bearing_deg)
-        bearing = blob_bearing(mask, self._azimuth) if max_bearing > 0.0 else 0.0
+        bearing = self._mask_bearing(out, t_s) if max_bearing > 0.0 else 0.0
         if self._ground_x_fine is not None and out.mask_logits is not None:
             grid = self._ground_x_fine
             mask = upsampled_mask(out.mask_logits, out.keep, grid.shape, self.engine.cfg.mask_threshold)
