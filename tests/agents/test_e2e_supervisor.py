@@ -148,6 +148,44 @@ def test_losing_a_close_lead_stops_the_car_until_the_lead_is_seen_farther_away(t
     assert accels[-1] == 1.0  # then the plan drives again
 
 
+def test_a_car_that_lost_a_close_lead_goes_when_asked_once_a_small_lead_reads_far_on_both_estimates(tiny_config):
+    """Session 18's hazard: at dusk the lead, 15 m ahead, never filled a whole mask again (0-8 cells)
+    and the lost-close latch held the car for good. With ``lost_close_far_gap_m`` a small lead that
+    the network and the geometric range both put that far ahead opens it; either reading close keeps it."""
+    from fisheye_follow.agents.base import Observation
+    from fisheye_follow.sim.odometry import OdometryReading
+
+    def run(agent, last):
+        rows = np.flatnonzero(np.isfinite(agent._ground_x[:, agent._ground_x.shape[1] // 2]))
+        outputs = iter([_out(agent, rows[-1], lead_x=5.0, lead_v=0.0, cells=24)] * 3 +
+                       [EngineOutput(np.zeros((10, 2)), np.array([5.0, 0.0, 0.0]), 0.0, 0, keep=None)] * 2 +
+                       [last(agent, rows)] * 40)
+        agent.engine.step = lambda *a, **k: next(outputs)
+        agent.follower.command = lambda *a, **k: Command(accel_mps2=1.0, steer_rad=0.0)
+        latched = []
+        for k in range(45):
+            v = 1.0 if k < 5 else 0.0  # rolling when the lead is lost, then stopped by the latch
+            odo = OdometryReading(t=0.05 * k, pose_odom=(0.0, 0.0, 0.0), speed_mps=v, yaw_rate_radps=0.0)
+            agent.step(Observation(image=None, t_s=0.05 * k, odometry=odo))
+            latched.append(agent._lost_close)
+        return latched
+
+    far = SupervisorConfig().standstill_far_gap_m
+    small_far = lambda agent, rows: _out(agent, rows[0], lead_x=16.0, lead_v=3.0, cells=3)
+    small_near = lambda agent, rows: _out(agent, rows[-1], lead_x=16.0, lead_v=3.0, cells=3)
+    short = lambda agent, rows: _out(agent, rows[0], lead_x=far + 1.0, lead_v=3.0, cells=3)
+    agent = _agent(tiny_config, lost_close_far_gap_m=far + 2.0)
+    latched = run(agent, small_far)
+    assert agent.last_output is not None and agent._geo_of[2] >= far + 2.0
+    # latched while lost; opened once the small lead counts as seen (not while its mask still reads as
+    # collapsing against the last second's median), and open from then on
+    assert latched[4] and False in latched[5:25]
+    assert not any(latched[latched.index(False, 5):])
+    assert all(run(_agent(tiny_config), small_far)[4:])  # off by default: held
+    assert all(run(_agent(tiny_config, lost_close_far_gap_m=far + 2.0), small_near)[4:])  # the range reads close
+    assert all(run(_agent(tiny_config, lost_close_far_gap_m=far + 2.0), short)[4:])  # the network reads short
+
+
 def test_a_lead_pulling_away_from_a_standing_car_is_not_latched_as_lost_when_its_mask_shrinks(tiny_config):
     from fisheye_follow.agents.base import Observation
     from fisheye_follow.sim.odometry import OdometryReading

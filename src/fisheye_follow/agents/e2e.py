@@ -10,7 +10,8 @@ mask cells, or the engine reports a fault) for longer than ``lost_after_s`` — 
 when the lead was last seen close. A car stopped close behind the lead, or one that lost a close
 lead, waits until a whole lead (``release_cells_fraction`` of the mask cells) shows its base on
 the road far enough ahead (the standing car also when every estimate puts a lead with less than a
-whole mask ``standstill_far_gap_m`` ahead).
+whole mask ``standstill_far_gap_m`` ahead; the one that lost it, when asked, at
+``lost_close_far_gap_m``).
 
 The gap is the smaller of two estimates: the network's lead pose, and a camera-geometry range —
 the ray of every lifted mask cell meets the flat road at some distance, and the nearest of those
@@ -72,6 +73,10 @@ class SupervisorConfig:
     lost_decel_mps2: float = 2.5
     lost_close_gap_m: float = 4.0  # lost while last seen this close: brake at once, hard
     lost_close_decel_mps2: float = 6.0
+    lost_close_far_gap_m: float = 0.0  # >0: the lost-close latch also opens on a lead with less than a whole
+    # mask whose network gap and geometric range both read at least this far. A lead 15 m ahead keeps 0-8
+    # cells: with the whole-mask test alone a car that lost a close lead at dusk stood for good while the
+    # lead drove on. The range must read far too: the network read a lead under the bonnet 6-8 m away. 0: off
     range_rate_window_s: float = 1.0  # the geometric range's rate: a line fitted over this window (the
     # range moves in steps of a feature row, up to 1.8 m at 4-6 m: a shorter fit reads those steps as speed)
     standstill_gap_m: float = 3.5  # a (nearly) standing ego closer than this waits until the lead's base
@@ -290,8 +295,9 @@ class E2EAgent:
                 # held the car 2 s while the lead drove off; the standstill latch guards it instead
                 self._lost_close = True
             if self._lost_close and seen:  # released once the lead is seen whole and its base not close
-                geo = self._geometric_gap(out, obs.t_s)
-                self._lost_close = not (self._whole(out) and geo is not None and geo >= self.sup.lost_close_gap_m)
+                geo = self._geometric_gap(out, obs.t_s)  # (or, when asked, small and far ahead)
+                based = self._whole(out) and geo is not None and geo >= self.sup.lost_close_gap_m
+                self._lost_close = not (based or self._far_small_lead(out, geo))
             if self._lost_close or (not seen and lost_for > self.sup.lost_after_s):
                 self.interventions["lead_lost"] += 1
                 return self._slow_down(v, self.sup.lost_close_decel_mps2 if self._lost_close else
@@ -372,6 +378,13 @@ class E2EAgent:
         fragments of a few cells (measured: 4-12 of 2,560), whose lowest row meets the road metres
         beyond the real bumper and released a car standing 1.6 m behind a stopped lead."""
         return out.mask_cells >= self.sup.release_cells_fraction * self._n_cells
+
+    def _far_small_lead(self, out: EngineOutput, geo: float | None) -> bool:
+        """With ``lost_close_far_gap_m``: a lead with less than a whole mask that the network and the
+        geometric range ``geo`` (m) both put at least that far ahead."""
+        far = self.sup.lost_close_far_gap_m
+        return (far > 0.0 and geo is not None and geo >= far and not self._whole(out)
+                and straight_gap_m(float(out.lead_pose[0]), float(out.lead_pose[1])) >= far)
 
     def _slow_down(self, v: float, decel_mps2: float | None = None) -> Command:
         a = -(decel_mps2 or self.sup.lost_decel_mps2) if v > 0.05 else -1.0
