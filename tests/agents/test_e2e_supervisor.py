@@ -477,35 +477,6 @@ def test_a_lead_whose_speed_falls_fast_is_stopped_behind_with_the_margin(tiny_co
     assert cmd.accel_mps2 == 0.0
 
 
-def test_the_comfort_jerk_limit_ramps_the_plan_but_not_the_braking_rules(tiny_config):
-    from fisheye_follow.protocol import DT_S
-
-    jerk = 2.0
-    agent = _agent(tiny_config, comfort_jerk_mps3=jerk)
-    agent._ground_x = None
-    accels = []
-    for k in range(30):  # far and steady; the plan asks for +2 m/s^2, then -2 m/s^2
-        plan = Command(accel_mps2=2.0 if k < 15 else -2.0, steer_rad=0.0)
-        agent.last_cmd = agent._guard(plan, _at_gap(20.0, 5.0), v=5.0, t_s=0.05 * k)
-        accels.append(agent.last_cmd.accel_mps2)
-    assert np.allclose(np.diff([0.0] + accels), np.clip(np.diff([0.0] + accels), -jerk * DT_S, jerk * DT_S))
-    assert accels[:15] == pytest.approx([jerk * DT_S * (k + 1) for k in range(15)])  # at the limit
-    assert accels[15] == pytest.approx(accels[14] - jerk * DT_S)
-    # the gap rules act at once: the lead suddenly 1 m ahead gets the hard brake in one step
-    cmd = agent._guard(Command(accel_mps2=2.0, steer_rad=0.0), _at_gap(1.0, 0.0), v=5.0, t_s=1.5)
-    assert cmd.accel_mps2 < agent.last_cmd.accel_mps2 - 2.0
-    # a standing car releases its brake at once: the ramp starts from zero, not from the hold
-    agent.reset()
-    agent._ground_x = None
-    agent.last_cmd = Command(accel_mps2=-1.0, steer_rad=0.0)
-    cmd = agent._guard(Command(accel_mps2=2.0, steer_rad=0.0), _at_gap(20.0, 5.0), v=0.0, t_s=0.0)
-    assert cmd.accel_mps2 == pytest.approx(jerk * DT_S)
-    # off by default: the plan as it is
-    off = _agent(tiny_config)
-    off._ground_x = None
-    assert off._guard(Command(accel_mps2=2.0, steer_rad=0.0), _at_gap(20.0, 5.0), v=5.0, t_s=0.0).accel_mps2 == 2.0
-
-
 def test_the_policy_blend_replaces_a_share_of_the_plan_by_the_gap_law_on_the_gap_and_its_rate(tiny_config):
     from fisheye_follow.control.longitudinal import gap_policy_accel
     from fisheye_follow.protocol import FOLLOWING_POLICY

@@ -47,10 +47,10 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
-from ..control.longitudinal import gap_policy_accel, jerk_limited
+from ..control.longitudinal import gap_policy_accel
 from ..control.pure_pursuit import points_along_path
 from ..control.waypoint_follower import WaypointFollower
-from ..protocol import ACTUATOR_LIMITS, DT_S, EGO_CAR, STANDING_MPS, straight_gap_m
+from ..protocol import ACTUATOR_LIMITS, EGO_CAR, STANDING_MPS, straight_gap_m
 from ..runtime.engine import EngineOutput, StreamingEngine
 from ..sim.vehicle_dynamics import Command
 from .base import Observation
@@ -112,10 +112,6 @@ class SupervisorConfig:
     # estimate_window_s) and the lead's speed (the ego's plus the rate of the network's gap): gap feedback
     # and speed-matching damping. The plan matches the lead's speed but hardly corrects the gap (it closed
     # to 4.1 m behind a lead at 3.5 m/s, d* 5.75 m, and held it there) and swings after every stop. 0: off
-    comfort_jerk_mps3: float = 0.0  # >0: the plan's acceleration (with the blend) moves from the last command
-    # towards its target at most this fast, as the expert's does; the braking rules below it act at once.
-    # A step of 0.7 m/s^2 in the command is already an uncomfortable jerk (the actuator lag and the metric's
-    # 0.2 s average pass 3.7 times the step per second). 0: off
     estimate_window_s: float = 0.5  # the gap used and the network's lead speed averaged over this, for the
     # policy blend and the standing-lead test
     lead_brake_mps2: float = 0.0  # >0: a lead whose network speed falls faster than this (a line over
@@ -457,7 +453,7 @@ class E2EAgent:
         recent = np.array([x[1:] for x in self._recent])
         gap_mean, lead_mean = (float(m) for m in recent[:, :2].mean(axis=0))
         steady = self.sup.lead_steady_lateral_m > 0 and float(recent[:, 2].std()) <= self.sup.lead_steady_lateral_m
-        plan = a = self._comfort(self._blend_policy(cmd.accel_mps2, gap_mean, lead_mean, v, net_gap_rate), v)
+        plan = a = self._blend_policy(cmd.accel_mps2, gap_mean, lead_mean, v, net_gap_rate)
         a = min(a, self._stop_behind(gap, lead_v, lead_mean, v, t_s, steady))
         room = max(gap - 0.5, 0.1)  # braking distance left, with half a metre to spare
         need = -closing * closing / (2 * room) if closing > 0 else -1.5
@@ -506,15 +502,6 @@ class E2EAgent:
         lead_speed = lead_mean_mps if net_gap_rate is None else v + net_gap_rate
         law, _ = gap_policy_accel(gap_mean_m, v, lead_speed, 0.0)
         return plan_mps2 + self.sup.policy_blend * (law - plan_mps2)
-
-    def _comfort(self, target_mps2: float, v: float) -> float:
-        """``target_mps2`` reached from the last command at most at ``comfort_jerk_mps3`` (when set)."""
-        if self.sup.comfort_jerk_mps3 <= 0:
-            return target_mps2
-        last = self.last_cmd.accel_mps2
-        if v < STANDING_MPS:
-            last = max(last, 0.0)  # releasing the brake of a standing car is no jerk
-        return jerk_limited(last, target_mps2, DT_S, self.sup.comfort_jerk_mps3)
 
     def _stop_behind(self, gap: float, lead_v: float, lead_mean_mps: float, v: float, t_s: float,
                      steady: bool) -> float:
