@@ -25,6 +25,10 @@ def test_the_trace_command_writes_a_row_per_step_until_the_stop_and_prints_the_t
         assert r["net_gap_m"] == pytest.approx(straight_gap_m(r["net_x_m"], r["net_y_m"]))
         assert r["gap_m"] > 0 and r["mask_cells"] >= r["blob_cells"] >= 0
     assert all(r["gap_used_m"] is not None for r in rows)  # the guard ran every step
+    # the ego's actual acceleration (the UJ metric's input) integrates to its speed
+    v, a = [r["ego_v_mps"] for r in rows], [r["ego_accel_mps2"] for r in rows]
+    assert v[-1] - v[0] == pytest.approx(sum(0.5 * (p + q) * DT_S for p, q in zip(a, a[1:])), abs=0.02)
+    assert all(abs(r["ego_yaw_rad"]) < 0.1 for r in rows)  # brake_3.5 starts straight
     # the network alone: the guard never runs
     assert main(base + ["--no-supervisor", "--out", str(out)]) == 0
     assert all(r["gap_used_m"] is None for r in json.loads(out.read_text())["rows"])

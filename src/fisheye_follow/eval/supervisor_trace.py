@@ -28,8 +28,9 @@ class _Until(Exception):
 
 
 def trace_episode(agent: E2EAgent, scenario: str, seed: int, until_s: float | None = None) -> list[dict]:
-    """One row per step (``DT_S``) until the episode ends or ``until_s``: the truth (gap, speeds, e_lat),
-    the network's outputs (mask cells, lead pose, speed and gap, the last waypoint) and
+    """One row per step (``DT_S``) until the episode ends or ``until_s``: the truth (gap, speeds, the ego's
+    actual acceleration and heading, e_lat), the network's outputs (mask cells, lead pose, speed and
+    gap, the last waypoint) and
     :meth:`~fisheye_follow.agents.e2e.E2EAgent.supervisor_state`."""
     rows: list[dict] = []
 
@@ -37,6 +38,7 @@ def trace_episode(agent: E2EAgent, scenario: str, seed: int, until_s: float | No
         out = agent.last_output
         x_m, y_m, _ = (float(v) for v in out.lead_pose) if out.lead_pose is not None else (math.nan,) * 3
         rows.append({"t_s": info.t_s, "gap_m": info.gap_m, "ego_v_mps": info.ego.v_mps,
+                     "ego_accel_mps2": info.ego.accel_mps2, "ego_yaw_rad": info.ego.yaw_rad,
                      "lead_v_mps": info.lead.v_mps, "e_lat_m": info.e_lat_m, "mask_cells": int(out.mask_cells),
                      "net_x_m": x_m, "net_y_m": y_m, "net_gap_m": straight_gap_m(x_m, y_m),
                      "net_speed_mps": float(out.lead_speed_mps) if out.lead_speed_mps is not None else math.nan,
