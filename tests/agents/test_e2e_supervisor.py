@@ -477,6 +477,27 @@ def test_a_lead_whose_speed_falls_fast_is_stopped_behind_with_the_margin(tiny_co
     assert cmd.accel_mps2 == 0.0
 
 
+def test_a_lead_speed_fall_must_last_the_hold_before_the_car_stops_behind_it(tiny_config):
+    gap, v, decel, hold = 6.0, 5.0, 3.0, 0.15
+    cruise = Command(accel_mps2=0.0, steer_rad=0.0)
+
+    def accels(hold_s, speeds):
+        agent = _agent(tiny_config, lead_brake_mps2=1.5, lead_brake_hold_s=hold_s)
+        agent._ground_x = None
+        return [agent._guard(cruise, _at_gap(gap, s), v=v, t_s=0.05 * k).accel_mps2 for k, s in enumerate(speeds)]
+
+    # a sustained fall at 3 m/s^2 after a steady second: braked for from the step the hold is over
+    speeds = [v] * 20 + [v - decel * 0.05 * k for k in range(1, 15)]
+    at_once, held = accels(0.0, speeds), accels(hold, speeds)
+    first = next(k for k, a in enumerate(at_once) if a < 0)
+    assert all(a == 0.0 for a in at_once[:first]) and all(a < -1.0 for a in at_once[first:])
+    assert all(a == 0.0 for a in held[:first + 3]) and all(a < -1.0 for a in held[first + 3:])
+    # a dip of the network's speed that fires the line for fewer steps than the hold is not braked for
+    dip = [v] * 20 + [v - 0.5, v - 1.0, v - 1.0, v - 0.5] + [v] * 10
+    assert min(accels(0.0, dip)) < -1.0
+    assert all(a == 0.0 for a in accels(hold, dip))
+
+
 def test_the_policy_blend_replaces_a_share_of_the_plan_by_the_gap_law_on_the_gap_and_its_rate(tiny_config):
     from fisheye_follow.control.longitudinal import gap_policy_accel
     from fisheye_follow.protocol import FOLLOWING_POLICY

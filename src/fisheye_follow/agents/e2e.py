@@ -119,6 +119,10 @@ class SupervisorConfig:
     # behind where it will stand (the expert's rule, on estimates): the plan and the TTC rules, which take
     # the lead's speed as it is, began braking 0.7 s after a lead at 5 m/s did. 0: off
     lead_brake_window_s: float = 0.4
+    lead_brake_hold_s: float = 0.0  # >0: the lead counts as braking only once that fall has lasted this long
+    # without a break (0: at once). The network's speed of a lead cruising at 3.5 m/s scatters by 0.5 m/s
+    # (4.44 to 3.46 m/s in 0.3 s), and the line fired for 1-3 steps at a time: brake pulses of -1.7 to
+    # -2.9 m/s^2. A hold of 0.15 s took route seed 0 from 25 jerk events to 16
     lead_standing_mps: float = 0.0  # >0: a lead whose network speed (averaged over estimate_window_s) is
     # below this is taken to stand, and the car brakes to stop lead_stop_margin_m behind it. 0: off
     lead_stop_margin_m: float = 3.5  # the gap aimed for behind a braking or standing lead
@@ -263,6 +267,7 @@ class E2EAgent:
         self._cells: list[tuple[float, int]] = []  # (t_s, lifted mask cells) over the last second
         self._net_gaps: list[tuple[float, float, float]] = []  # (t_s, the network's gap, 1) over the rate window
         self._lead_speeds: list[tuple[float, float, float]] = []  # (t_s, the network's lead speed, 1)
+        self._braking_since: float | None = None  # when the lead's speed line began to fall fast
         self._recent: list[tuple[float, float, float, float]] = []  # (t_s, gap used, lead speed, lateral
         # lead position) over estimate_window_s
         self._gaps: list[tuple[float, float]] = []  # (t_s, gap used) over the standstill memory
@@ -506,14 +511,20 @@ class E2EAgent:
     def _stop_behind(self, gap: float, lead_v: float, lead_mean_mps: float, v: float, t_s: float,
                      steady: bool) -> float:
         """The deceleration that stops the car ``lead_stop_margin_m`` behind where a braking lead will
-        stand (its network speed ``lead_v`` falls faster than ``lead_brake_mps2``, and keeps falling so)
+        stand (its network speed ``lead_v`` has fallen faster than ``lead_brake_mps2`` for
+        ``lead_brake_hold_s``, and keeps falling so)
         or behind a standing lead (its averaged speed below ``lead_standing_mps``); +inf when neither, or
         when it is gentler than 1 m/s^2. ``steady``: the lead's pose holds still, and the braking
         distance is not kept to ``lead_stop_room_share`` of the way."""
         lead_a = None
         if self.sup.lead_brake_mps2 > 0:  # the line fit only where it is used (every step of the hot path)
             self._lead_speeds, lead_a = _windowed_rate(self._lead_speeds, t_s, lead_v, self.sup.lead_brake_window_s)
-        braking = lead_a is not None and lead_a < -self.sup.lead_brake_mps2
+        falling = lead_a is not None and lead_a < -self.sup.lead_brake_mps2
+        if not falling:
+            self._braking_since = None
+        elif self._braking_since is None:
+            self._braking_since = t_s
+        braking = falling and t_s - self._braking_since >= self.sup.lead_brake_hold_s - 1e-9
         standing = lead_mean_mps < self.sup.lead_standing_mps
         if not (braking or standing) or v <= 0.1:
             return np.inf
