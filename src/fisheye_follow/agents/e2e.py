@@ -29,10 +29,10 @@ pedestrian, a zebra crossing) and left out.
 Two longitudinal aids, off by default and on in the shipped file's settings: ``policy_blend``
 replaces a share of the plan's acceleration by the following policy's gap law on these estimates
 (the network's plan holds the lead's speed but not the gap), and a lead whose estimated speed falls
-fast (``lead_brake_mps2``) or reads standing (``lead_standing_mps``) is stopped behind with
-``lead_stop_margin_m`` to spare, as the expert does (braking over at least ``lead_stop_room_share``
-of the way, so that a gap read short does not stand the car; with ``lead_steady_lateral_m``, only
-while the lead's lateral position scatters).
+fast (``lead_brake_mps2``, for ``lead_brake_hold_s``) or reads standing (``lead_standing_mps``) is
+stopped behind with ``lead_stop_margin_m`` to spare, as the expert does (braking over at least
+``lead_stop_room_share`` of the way, so that a gap read short does not stand the car; with
+``lead_steady_lateral_m``, only while the lead's lateral position scatters).
 
 A lateral aid, off by default and on in the shipped file's settings: with ``trail_blend`` the car
 steers on the path the lead drove as the agent saw it (the lead's positions kept in the odometry
@@ -512,9 +512,8 @@ class E2EAgent:
                      steady: bool) -> float:
         """The deceleration that stops the car ``lead_stop_margin_m`` behind where a braking lead will
         stand (its network speed ``lead_v`` has fallen faster than ``lead_brake_mps2`` for
-        ``lead_brake_hold_s``, and keeps falling so)
-        or behind a standing lead (its averaged speed below ``lead_standing_mps``); +inf when neither, or
-        when it is gentler than 1 m/s^2. ``steady``: the lead's pose holds still, and the braking
+        ``lead_brake_hold_s``, and keeps falling so) or behind a standing lead (its averaged speed
+        below ``lead_standing_mps``); +inf when neither, or when it is gentler than 1 m/s^2. ``steady``: the lead's pose holds still, and the braking
         distance is not kept to ``lead_stop_room_share`` of the way."""
         lead_a = None
         if self.sup.lead_brake_mps2 > 0:  # the line fit only where it is used (every step of the hot path)

@@ -30,8 +30,7 @@ class _Until(Exception):
 def trace_episode(agent: E2EAgent, scenario: str, seed: int, until_s: float | None = None) -> list[dict]:
     """One row per step (``DT_S``) until the episode ends or ``until_s``: the truth (gap, speeds, the ego's
     actual acceleration and heading, e_lat), the network's outputs (mask cells, lead pose, speed and
-    gap, the last waypoint) and
-    :meth:`~fisheye_follow.agents.e2e.E2EAgent.supervisor_state`."""
+    gap, the last waypoint) and :meth:`~fisheye_follow.agents.e2e.E2EAgent.supervisor_state`."""
     rows: list[dict] = []
 
     def record(sim, obs, info):
