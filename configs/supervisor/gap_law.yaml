@@ -12,9 +12,9 @@
 #   where it will stand: the plan began braking 0.7 s after a lead braking from 5 m/s did. Without the
 #   share a gap read 2.3 m short at dusk braked the car at -7 m/s^2 and the lead was lost.
 # BENCHMARKS.md, "The gap law blended into the plan" (session 17), has the variants and the numbers.
-# Session 19 shipped trail_steer.yaml: these settings and a lateral aid. A --supervisor-config file
-# sets its fields over the file's own settings, so the last three lines turn that aid off: this file
-# gives session 17's settings on either release.
+# Session 19 shipped trail_steer.yaml: these settings and a lateral aid; session 20 trail_hold.yaml, with
+# a hold on the braking test too. A --supervisor-config file sets its fields over the file's own
+# settings, so the last four lines turn those off: this file gives session 17's settings on any release.
 gap_growth_mps: 3.0
 geometric_agree_fraction: 0.5
 geometric_max_m: 5.0
@@ -26,3 +26,4 @@ lead_stop_room_share: 0.5
 trail_blend: 0.0
 geometric_max_bearing_deg: 0.0
 trail_agree_deg: 0.0
+lead_brake_hold_s: 0.0

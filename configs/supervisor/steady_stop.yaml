@@ -18,3 +18,4 @@ lead_steady_lateral_m: 0.3
 trail_blend: 0.0  # session 18's variant on either release (see gap_law.yaml)
 geometric_max_bearing_deg: 0.0
 trail_agree_deg: 0.0
+lead_brake_hold_s: 0.0

@@ -1,5 +1,7 @@
-# The settings the shipped network (runs/full10) is measured with since session 19, and recorded in
-# its file by `release --supervisor-config`: gap_law.yaml's (session 17) and a lateral aid.
+# The settings the shipped network (runs/full10) was measured with in session 19, and recorded in
+# its file by `release --supervisor-config` then: gap_law.yaml's (session 17) and a lateral aid.
+# Session 20 shipped trail_hold.yaml (these and lead_brake_hold_s 0.15); the last line turns the hold
+# off, so this file gives session 19's settings on either release.
 # - gap_law.yaml: the gap estimate may grow 3 m/s; a geometric range below half of both the network's
 #   gap and the last gap used is left out; the geometric range is used only within 5 m; half of the
 #   plan's acceleration is the following policy's gap law; a lead whose network speed falls faster
@@ -30,3 +32,4 @@ lead_stop_room_share: 0.5
 trail_blend: 1.0
 trail_agree_deg: 2.0
 geometric_max_bearing_deg: 10.0
+lead_brake_hold_s: 0.0
