@@ -489,9 +489,9 @@ def test_a_lead_speed_fall_must_last_the_hold_before_the_car_stops_behind_it(tin
     # a sustained fall at 3 m/s^2 after a steady second: braked for from the step the hold is over
     speeds = [v] * 20 + [v - decel * 0.05 * k for k in range(1, 15)]
     at_once, held = accels(0.0, speeds), accels(hold, speeds)
-    first = next(k for k, a in enumerate(at_once) if a < 0)
+    first, steps = next(k for k, a in enumerate(at_once) if a < 0), round(hold / 0.05)
     assert all(a == 0.0 for a in at_once[:first]) and all(a < -1.0 for a in at_once[first:])
-    assert all(a == 0.0 for a in held[:first + 3]) and all(a < -1.0 for a in held[first + 3:])
+    assert all(a == 0.0 for a in held[:first + steps]) and all(a < -1.0 for a in held[first + steps:])
     # a dip of the network's speed that fires the line for fewer steps than the hold is not braked for
     dip = [v] * 20 + [v - 0.5, v - 1.0, v - 1.0, v - 0.5] + [v] * 10
     assert min(accels(0.0, dip)) < -1.0
