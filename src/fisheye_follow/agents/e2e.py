@@ -411,10 +411,10 @@ class E2EAgent:
         mask, grid = out.keep, self._ground_x
         max_bearing = np.radians(self.sup.geometric_max_bearing_deg)
         bearing = self._mask_bearing(out, t_s) if max_bearing > 0.0 else 0.0
-        if self._ground_x_fine is not None and out.mask_logits is not None:
-            grid = self._ground_x_fine
-            mask = upsampled_mask(out.mask_logits, out.keep, grid.shape, self.engine.cfg.mask_threshold)
         off_axis = bearing is None or abs(bearing) > max_bearing > 0.0
+        if not off_axis and self._ground_x_fine is not None and out.mask_logits is not None:
+            grid = self._ground_x_fine  # (upsampled only where it is used)
+            mask = upsampled_mask(out.mask_logits, out.keep, grid.shape, self.engine.cfg.mask_threshold)
         cell = None if off_axis else nearest_ground_cell(mask, grid)
         if cell is None:
             self._ranges.clear()
@@ -513,8 +513,9 @@ class E2EAgent:
         """The deceleration that stops the car ``lead_stop_margin_m`` behind where a braking lead will
         stand (its network speed ``lead_v`` has fallen faster than ``lead_brake_mps2`` for
         ``lead_brake_hold_s``, and keeps falling so) or behind a standing lead (its averaged speed
-        below ``lead_standing_mps``); +inf when neither, or when it is gentler than 1 m/s^2. ``steady``: the lead's pose holds still, and the braking
-        distance is not kept to ``lead_stop_room_share`` of the way."""
+        below ``lead_standing_mps``); +inf when neither, or when it is gentler than 1 m/s^2.
+        ``steady``: the lead's pose holds still, and the braking distance is not kept to
+        ``lead_stop_room_share`` of the way."""
         lead_a = None
         if self.sup.lead_brake_mps2 > 0:  # the line fit only where it is used (every step of the hot path)
             self._lead_speeds, lead_a = _windowed_rate(self._lead_speeds, t_s, lead_v, self.sup.lead_brake_window_s)
