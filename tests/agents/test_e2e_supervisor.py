@@ -517,6 +517,109 @@ def test_the_policy_blend_replaces_a_share_of_the_plan_by_the_gap_law_on_the_gap
         assert (cmd.accel_mps2 > plan) == (shrink_mps == 0.0)  # a gap 1.5 m long and steady: close in
 
 
+def test_the_calibrated_network_gap_is_the_one_the_rules_use(tiny_config):
+    cruise = Command(accel_mps2=0.0, steer_rad=0.0)
+    for scale, offset in ((1.0, 0.0), (0.93, 0.08), (1.0, -0.4)):
+        agent = _agent(tiny_config, net_gap_scale=scale, net_gap_offset_m=offset)
+        agent._ground_x = None
+        agent._guard(cruise, _at_gap(6.0, 5.0), v=5.0, t_s=0.0)
+        assert agent.last_gap_m == pytest.approx(offset + scale * 6.0)
+    # read 0.4 m nearer, a lead at 2.3 m is inside the 2 m gap limit (closing or not), and braked for
+    raw = _agent(tiny_config)
+    raw._ground_x = None
+    near = _agent(tiny_config, net_gap_offset_m=-0.4)
+    near._ground_x = None
+    assert raw._guard(cruise, _at_gap(2.3, 1.0), v=1.0).accel_mps2 > -0.5
+    assert near._guard(cruise, _at_gap(2.3, 1.0), v=1.0).accel_mps2 <= -1.0
+
+
+def test_on_the_trail_the_network_distance_is_stretched_by_the_arc_over_the_chord(tiny_config):
+    r, turn = 10.0, 2 * np.pi / 3  # the lead drove a third of a left circle from the standing car
+
+    def stretch(phi_end, **sup):
+        agent = _agent(tiny_config, **{"trail_blend": 1.0, "gap_on_trail": True, **sup})
+        for k, phi in enumerate(np.linspace(0.0, phi_end, 60)):
+            agent._trail.add(0.05 * k, (0.0, 0.0, 0.0), (r * np.sin(phi), r * (1 - np.cos(phi))))
+        return agent._stretch_on_trail((0.0, 0.0, 0.0))
+
+    assert stretch(turn) == pytest.approx(turn / (2 * np.sin(turn / 2)), rel=0.02)  # 1.21 (smoothing cuts in)
+    assert stretch(turn, max_trail_stretch=1.1) == 1.1
+    assert stretch(turn, gap_on_trail=False) == 1.0
+    assert stretch(0.01) == pytest.approx(1.0, abs=1e-4)  # nearly straight
+    # the stretched distance is the network's gap the rules use
+    agent = _agent(tiny_config)
+    agent._ground_x = None
+    agent._trail_stretch = 1.2
+    agent._guard(Command(0.0, 0.0), _at_gap(6.0, 5.0), v=5.0, t_s=0.0)
+    from fisheye_follow.protocol import EGO_CAR, LEAD_CAR
+
+    axle_m = 6.0 + LEAD_CAR.rear_overhang_m + EGO_CAR.front_bumper_x_m
+    assert agent.last_gap_m == pytest.approx(1.2 * axle_m - LEAD_CAR.rear_overhang_m - EGO_CAR.front_bumper_x_m)
+
+
+def test_braking_into_a_stop_is_tapered_where_the_gap_leaves_room_for_it(tiny_config):
+    import math
+
+    agent = _agent(tiny_config, stop_taper_per_s=2.0, stop_taper_floor_mps2=0.3, stop_taper_room_m=1.0)
+    hard = Command(accel_mps2=-3.5, steer_rad=0.1)
+
+    def comfort(v, gap_m):
+        agent.last_gap_m = gap_m
+        return agent._comfort(hard, v, 0.0)
+
+    assert comfort(1.0, 3.0) == Command(accel_mps2=-2.3, steer_rad=0.1)  # 0.3 + 2 * 1 m/s
+    assert comfort(0.2, 3.0).accel_mps2 == pytest.approx(-0.7)
+    assert comfort(2.0, 3.0) == hard  # the taper (-4.3) is harder than asked: as asked
+    # braking on the taper from 1 m/s takes 0.35 m to rest: a gap of 1.3 m is too little for the room
+    to_rest = 1.0 / 2.0 - 0.3 / 4.0 * math.log1p(2.0 / 0.3)
+    assert to_rest == pytest.approx(0.347, abs=1e-3)
+    assert comfort(1.0, 1.0 + to_rest + 0.01).accel_mps2 == pytest.approx(-2.3)
+    assert comfort(1.0, 1.0 + to_rest - 0.01) == hard
+    assert comfort(0.0, 3.0) == hard  # at rest: the brake holds as asked
+
+
+def test_pulling_away_the_command_rises_at_most_the_limit_from_zero(tiny_config):
+    agent = _agent(tiny_config, start_rise_mps3=2.5, start_rise_below_mps=2.0)
+    agent._last_t, agent.last_cmd = 0.0, Command(accel_mps2=-1.0, steer_rad=0.0)
+    go = Command(accel_mps2=0.9, steer_rad=0.0)
+    assert agent._comfort(go, 0.0, 0.05).accel_mps2 == pytest.approx(0.125)  # at rest: from 0, not from -1
+    assert agent._comfort(go, 1.0, 0.05).accel_mps2 == pytest.approx(-0.875)  # rolling: from the brake
+    assert agent._comfort(go, 2.5, 0.05) == go  # above the speed: as asked
+    assert agent._comfort(Command(-2.0, 0.0), 0.0, 0.05).accel_mps2 == -2.0  # braking harder: never held back
+    agent._last_t = None  # the first step
+    assert agent._comfort(go, 0.0, 0.05) == go
+
+
+def test_the_gap_integral_adds_the_gain_times_the_integrated_gap_error_within_its_bound(tiny_config):
+    from fisheye_follow.protocol import FOLLOWING_POLICY
+
+    v, gain, dt = 4.0, 0.05, 0.05
+    cruise = Command(accel_mps2=0.05, steer_rad=0.0)
+    want = FOLLOWING_POLICY.desired_gap_m(v)
+
+    def accels(gap_m, steps, speed=v, **sup):
+        agent = _agent(tiny_config, **{"gap_integral_gain": gain, **sup})
+        agent._ground_x = None
+        return [agent._guard(cruise, _at_gap(gap_m, speed), v=speed, t_s=dt * k).accel_mps2 for k in range(steps)]
+
+    # 0.4 m inside d*: the command falls by gain * 0.4 m per second, from the plan's
+    inside = accels(want - 0.4, 41)
+    assert inside[0] == pytest.approx(0.05)
+    assert inside[-1] == pytest.approx(0.05 - gain * 0.4 * 40 * dt, abs=1e-9)
+    # held within its bound
+    assert accels(want - 0.4, 41, gap_integral_max_mps2=0.02)[-1] == pytest.approx(0.03, abs=1e-9)
+    # not taken on far from d* (a transient), nor below 1 m/s
+    assert accels(want + 2.0, 41)[-1] == pytest.approx(accels(want + 2.0, 41, gap_integral_gain=0.0)[-1])
+    slow_want = FOLLOWING_POLICY.desired_gap_m(0.5)
+    assert accels(slow_want - 0.4, 41, speed=0.5)[-1] == pytest.approx(0.05)
+    # nor while a rule brakes: closing in at 2 m/s near d*, the time-to-collision rule brakes
+    agent = _agent(tiny_config, gap_integral_gain=gain)
+    agent._ground_x = None
+    for k in range(20):
+        agent._guard(cruise, _at_gap(want - 0.4, v - 2.0), v=v, t_s=dt * k)
+    assert agent._braked and agent._gap_integral_ms == pytest.approx(0.0)
+
+
 def test_a_lead_that_reads_standing_is_stopped_behind_with_the_margin(tiny_config):
     gap, v = 9.0, 4.0
     cruise = Command(accel_mps2=0.0, steer_rad=0.0)

@@ -1,9 +1,11 @@
 import math
 
 import numpy as np
+import pytest
 
 from fisheye_follow.control.longitudinal import gap_policy_accel, jerk_limited
-from fisheye_follow.control.pure_pursuit import points_along_path, pure_pursuit_steer, target_on_path
+from fisheye_follow.control.pure_pursuit import (arc_length_to_end, points_along_path, pure_pursuit_steer,
+                                                 target_on_path)
 from fisheye_follow.protocol import FOLLOWING_POLICY
 
 
@@ -44,6 +46,20 @@ def test_points_along_a_path_start_at_the_rear_axles_projection_and_keep_arc_len
     # a single point straight ahead; a degenerate path of one point at the car
     np.testing.assert_allclose(points_along_path(np.array([[4.0, 0.0]]), np.array([1.0])), [[0, 0], [1, 0]])
     np.testing.assert_allclose(points_along_path(np.zeros((1, 2)), np.array([2.0])), [[0, 0], [2, 0]])
+
+
+def test_arc_length_to_end_runs_from_the_rear_axles_projection():
+    # a straight path 1 m to the left from behind the car: from its projection (0, 1) to x = 5
+    path = np.stack([np.linspace(-5.0, 5.0, 11), np.ones(11)], 1)
+    assert arc_length_to_end(path) == pytest.approx(5.0)
+    # a path that begins ahead: the straight line to its start counts
+    assert arc_length_to_end(np.array([[3.0, 4.0], [3.0, 10.0]])) == pytest.approx(11.0)
+    # a left circle through the rear axle, a third of it ahead: the arc, not the chord
+    r, phi = 10.0, np.linspace(-0.5, 2 * np.pi / 3, 801)
+    circle = np.stack([r * np.sin(phi), r * (1 - np.cos(phi))], 1)
+    assert arc_length_to_end(circle) == pytest.approx(r * 2 * np.pi / 3, rel=1e-4)
+    assert np.hypot(*circle[-1]) == pytest.approx(r * np.sqrt(3))  # the chord is 17% shorter
+    assert arc_length_to_end(np.zeros((1, 2))) == 0.0
 
 
 def test_gap_law_signs_and_safety_brake():

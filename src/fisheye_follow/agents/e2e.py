@@ -48,9 +48,9 @@ from dataclasses import dataclass, fields, replace
 import numpy as np
 
 from ..control.longitudinal import gap_policy_accel
-from ..control.pure_pursuit import points_along_path
+from ..control.pure_pursuit import arc_length_to_end, points_along_path
 from ..control.waypoint_follower import WaypointFollower
-from ..protocol import ACTUATOR_LIMITS, EGO_CAR, STANDING_MPS, straight_gap_m
+from ..protocol import ACTUATOR_LIMITS, EGO_CAR, FOLLOWING_POLICY, STANDING_MPS, straight_gap_m
 from ..runtime.engine import EngineOutput, StreamingEngine
 from ..sim.vehicle_dynamics import Command
 from .base import Observation
@@ -114,6 +114,32 @@ class SupervisorConfig:
     # to 4.1 m behind a lead at 3.5 m/s, d* 5.75 m, and held it there) and swings after every stop. 0: off
     estimate_window_s: float = 0.5  # the gap used and the network's lead speed averaged over this, for the
     # policy blend and the standing-lead test
+    net_gap_scale: float = 1.0  # the network's gap is read as net_gap_offset_m + this * its straight gap:
+    net_gap_offset_m: float = 0.0  # a calibration (fisheye-follow calibrate-gap fits it on held-out training
+    # scenarios). The shipped network reads the gap 0.2-0.4 m long at 5-8 m, and the car, holding what it
+    # read at d*, followed that much too close. 1 and 0: as the network reads it
+    gap_on_trail: bool = False  # with trail_blend: the network's distance to the lead is stretched by the
+    # lead's trail, by its arc length from the car's projection to the lead over the straight distance (at
+    # most max_trail_stretch). The metric's gap runs along the lead's path: in the roundabout it was 7.5 m
+    # while the straight line the car held at d* was 6.3 m (route seed 0)
+    max_trail_stretch: float = 1.5
+    stop_taper_per_s: float = 0.0  # >0: the car brakes into a stop at most stop_taper_floor_mps2 + this * v
+    # (m/s^2), where braking so to rest leaves stop_taper_room_m of the gap: at rest the car's deceleration
+    # drops to 0 at once, and the -3.5 to -4 m/s^2 it stopped on were an uncomfortable jerk event at every
+    # stop (route seed 0). 0: off
+    stop_taper_floor_mps2: float = 0.3
+    stop_taper_room_m: float = 1.0
+    start_rise_mps3: float = 0.0  # >0: below start_rise_below_mps the command rises at most this fast, from
+    # 0 at rest (a standing car's brake is released at once): the car pulled away on a step from -1 to
+    # +0.9 m/s^2, an uncomfortable jerk event at every start. 0: off
+    start_rise_below_mps: float = 2.0
+    gap_integral_gain: float = 0.0  # >0: m/s^2 added per metre-second of the averaged gap used beyond
+    # d*(v): integral gap feedback, which the proportional blend lacks. The plan asks for a little
+    # acceleration at a steady gap, and the blend balanced it 0.19 m inside d* (route seed 0, the lead
+    # cruising). It integrates only while the car moves (above 1 m/s), the gap is within
+    # gap_integral_band_m of d*, and no rule braked the step before; 0: off
+    gap_integral_band_m: float = 1.5
+    gap_integral_max_mps2: float = 0.3  # the integral's share of the command is kept within this
     lead_brake_mps2: float = 0.0  # >0: a lead whose network speed falls faster than this (a line over
     # lead_brake_window_s) is taken to keep braking so, and the car brakes to stop lead_stop_margin_m
     # behind where it will stand (the expert's rule, on estimates): the plan and the TTC rules, which take
@@ -268,6 +294,11 @@ class E2EAgent:
         self._net_gaps: list[tuple[float, float, float]] = []  # (t_s, the network's gap, 1) over the rate window
         self._lead_speeds: list[tuple[float, float, float]] = []  # (t_s, the network's lead speed, 1)
         self._braking_since: float | None = None  # when the lead's speed line began to fall fast
+        self._trail_stretch = 1.0  # gap_on_trail's stretch of the network's distance this step
+        self._last_t: float | None = None  # the last step that went through the supervisor's rules
+        self._gap_integral_ms = 0.0  # the time integral of the gap beyond d* (m s), for gap_integral_gain
+        self._integral_t: float | None = None  # when it was last taken on
+        self._braked = False  # a rule braked the last guarded step
         self._recent: list[tuple[float, float, float, float]] = []  # (t_s, gap used, lead speed, lateral
         # lead position) over estimate_window_s
         self._gaps: list[tuple[float, float]] = []  # (t_s, gap used) over the standstill memory
@@ -282,6 +313,7 @@ class E2EAgent:
         v = float(odo.speed_mps) if np.isfinite(odo.speed_mps) else 0.0
         yaw_rate = float(odo.yaw_rate_radps) if np.isfinite(odo.yaw_rate_radps) else 0.0
         self._extend_trail(out, obs)
+        self._trail_stretch = self._stretch_on_trail(odo.pose_odom)
         waypoints = self._waypoints(out, obs)
         seen = waypoints is not None and out.mask_cells > 0 and not self._vanishing(out.mask_cells, obs.t_s, v)
         if seen:
@@ -307,8 +339,9 @@ class E2EAgent:
                 self.interventions["lead_lost"] += 1
                 return self._slow_down(v, self.sup.lost_close_decel_mps2 if self._lost_close else
                                        self.sup.lost_decel_mps2)
-            cmd = self._guard(cmd, out, v, obs.t_s)
+            cmd = self._comfort(self._guard(cmd, out, v, obs.t_s), v, obs.t_s)
         self.last_cmd = cmd
+        self._last_t = obs.t_s
         return cmd
 
     def supervisor_state(self) -> dict:
@@ -357,13 +390,29 @@ class E2EAgent:
         b = self.sup.trail_blend
         if not self.sup.enabled or b <= 0.0 or len(self._trail) == 0:
             return None
+        plan = np.concatenate([np.zeros((1, 2)), np.asarray(waypoints, np.float64)])
+        dist = np.cumsum(np.hypot(*np.diff(plan, axis=0).T))
+        return (1.0 - b) * plan + b * points_along_path(self._recent_trail(odom_pose), dist)
+
+    def _recent_trail(self, odom_pose) -> np.ndarray:
+        """The trail in the ego frame, oldest first ``(M, 2)``, back from the lead no farther than twice
+        its distance and 5 m along it (no loop that comes back near the car)."""
         trail = self._trail.trail_ego(odom_pose)  # head (the lead now) first
         head_m = float(np.hypot(*trail[0]))
         seg = np.hypot(*np.diff(trail, axis=0).T)
-        n = 1 + int(np.searchsorted(np.cumsum(seg), 2.0 * head_m + 5.0))  # none that loops back near the car
-        plan = np.concatenate([np.zeros((1, 2)), np.asarray(waypoints, np.float64)])
-        dist = np.cumsum(np.hypot(*np.diff(plan, axis=0).T))
-        return (1.0 - b) * plan + b * points_along_path(trail[:n][::-1], dist)
+        n = 1 + int(np.searchsorted(np.cumsum(seg), 2.0 * head_m + 5.0))
+        return trail[:n][::-1]
+
+    def _stretch_on_trail(self, odom_pose) -> float:
+        """With ``gap_on_trail``: the trail's arc length from the car's projection to the lead over the
+        straight distance to it, within 1 and ``max_trail_stretch``; 1 otherwise."""
+        if not (self.sup.enabled and self.sup.gap_on_trail and self.sup.trail_blend > 0.0 and len(self._trail)):
+            return 1.0
+        trail = self._recent_trail(odom_pose)
+        chord = float(np.hypot(*trail[-1]))
+        if chord < 1.0:
+            return 1.0
+        return min(max(arc_length_to_end(trail) / chord, 1.0), self.sup.max_trail_stretch)
 
     def _waypoints(self, out: EngineOutput, obs: Observation) -> np.ndarray | None:
         """The plan to follow, None on a fault (the multi-stage agent plans here from the explicit outputs)."""
@@ -384,12 +433,19 @@ class E2EAgent:
         beyond the real bumper and released a car standing 1.6 m behind a stopped lead."""
         return out.mask_cells >= self.sup.release_cells_fraction * self._n_cells
 
+    def _network_gap(self, out: EngineOutput) -> float:
+        """The network's bumper gap (m) to its lead, on the straight line (stretched along the trail with
+        ``gap_on_trail``), calibrated (``net_gap_scale``, ``net_gap_offset_m``)."""
+        x, y = float(out.lead_pose[0]), float(out.lead_pose[1])
+        raw = straight_gap_m(x * self._trail_stretch, y * self._trail_stretch)
+        return self.sup.net_gap_offset_m + self.sup.net_gap_scale * raw
+
     def _far_small_lead(self, out: EngineOutput, geo: float | None) -> bool:
         """With ``lost_close_far_gap_m``: a lead with less than a whole mask that the network and the
         geometric range ``geo`` (m) both put at least that far ahead."""
         far = self.sup.lost_close_far_gap_m
         return (far > 0.0 and geo is not None and geo >= far and not self._whole(out)
-                and straight_gap_m(float(out.lead_pose[0]), float(out.lead_pose[1])) >= far)
+                and self._network_gap(out) >= far)
 
     def _slow_down(self, v: float, decel_mps2: float | None = None) -> Command:
         a = -(decel_mps2 or self.sup.lost_decel_mps2) if v > 0.05 else -1.0
@@ -429,8 +485,8 @@ class E2EAgent:
 
     def _guard(self, cmd: Command, out: EngineOutput, v: float, t_s: float = 0.0) -> Command:
         """Brake if the gap or the time-to-collision is below the limits."""
-        x, y = float(out.lead_pose[0]), float(out.lead_pose[1])
-        gap = straight_gap_m(x, y)
+        y = float(out.lead_pose[1])
+        gap = self._network_gap(out)
         lead_v = max(float(out.lead_speed_mps), 0.0)
         closing = v - lead_v
         # the network's lead speed lags a slowing lead by about a second; the rate of its own gap
@@ -458,7 +514,8 @@ class E2EAgent:
         recent = np.array([x[1:] for x in self._recent])
         gap_mean, lead_mean = (float(m) for m in recent[:, :2].mean(axis=0))
         steady = self.sup.lead_steady_lateral_m > 0 and float(recent[:, 2].std()) <= self.sup.lead_steady_lateral_m
-        plan = a = self._blend_policy(cmd.accel_mps2, gap_mean, lead_mean, v, net_gap_rate)
+        plan = a = self._blend_policy(cmd.accel_mps2, gap_mean, lead_mean, v, net_gap_rate) + \
+            self._gap_integral(gap_mean, v, t_s)
         a = min(a, self._stop_behind(gap, lead_v, lead_mean, v, t_s, steady))
         room = max(gap - 0.5, 0.1)  # braking distance left, with half a metre to spare
         need = -closing * closing / (2 * room) if closing > 0 else -1.5
@@ -491,7 +548,8 @@ class E2EAgent:
         if self._standing_close:
             a = min(a, -1.0)  # standing close behind the lead: wait until it moves off
         a = max(ACTUATOR_LIMITS.accel_min_mps2, a)
-        if a < plan:
+        self._braked = a < plan
+        if self._braked:
             self.interventions["ttc_or_gap"] += 1
         return Command(accel_mps2=a, steer_rad=cmd.steer_rad)
 
@@ -507,6 +565,34 @@ class E2EAgent:
         lead_speed = lead_mean_mps if net_gap_rate is None else v + net_gap_rate
         law, _ = gap_policy_accel(gap_mean_m, v, lead_speed, 0.0)
         return plan_mps2 + self.sup.policy_blend * (law - plan_mps2)
+
+    def _comfort(self, cmd: Command, v: float, t_s: float) -> Command:
+        """The guarded command, braking tapered into a stop (``stop_taper_per_s``) and its rise limited
+        when pulling away (``start_rise_mps3``)."""
+        a = cmd.accel_mps2
+        k, floor = self.sup.stop_taper_per_s, self.sup.stop_taper_floor_mps2
+        if k > 0 and a < -(floor + k * v) and v > 0.05 and self.last_gap_m is not None:
+            to_rest_m = v / k - floor / (k * k) * math.log1p(k * v / floor)  # braking on the taper
+            if to_rest_m <= self.last_gap_m - self.sup.stop_taper_room_m:
+                a = -(floor + k * v)
+        rise = self.sup.start_rise_mps3
+        if rise > 0 and v < self.sup.start_rise_below_mps and self._last_t is not None:
+            before = self.last_cmd.accel_mps2 if v >= STANDING_MPS else max(self.last_cmd.accel_mps2, 0.0)
+            a = min(a, before + rise * (t_s - self._last_t))
+        return cmd if a == cmd.accel_mps2 else Command(accel_mps2=a, steer_rad=cmd.steer_rad)
+
+    def _gap_integral(self, gap_mean_m: float, v: float, t_s: float) -> float:
+        """The integral term of ``gap_integral_gain`` (m/s^2): the gain times the time integral of
+        ``gap_mean_m - d*(v)``, taken on while the car moves, the gap is near d* and the step before was
+        not braked by a rule, and kept within ``gap_integral_max_mps2``."""
+        if self.sup.gap_integral_gain <= 0:
+            return 0.0
+        err = gap_mean_m - FOLLOWING_POLICY.desired_gap_m(v)
+        last, self._integral_t = self._integral_t, t_s
+        if last is not None and v > 1.0 and abs(err) < self.sup.gap_integral_band_m and not self._braked:
+            bound = self.sup.gap_integral_max_mps2 / self.sup.gap_integral_gain
+            self._gap_integral_ms = float(np.clip(self._gap_integral_ms + err * (t_s - last), -bound, bound))
+        return self.sup.gap_integral_gain * self._gap_integral_ms
 
     def _stop_behind(self, gap: float, lead_v: float, lead_mean_mps: float, v: float, t_s: float,
                      steady: bool) -> float:

@@ -38,14 +38,11 @@ def target_on_path(path_xy_ego: np.ndarray, distance_m: float) -> np.ndarray | N
     return p0 + w * (p1 - p0)
 
 
-def points_along_path(path_xy_ego: np.ndarray, distances_m: np.ndarray) -> np.ndarray:
-    """Points ``(1 + K, 2)`` on a path at arc lengths ``0, distances_m (K,)`` from the rear axle's
-    projection onto it (m, ego frame).
-
-    ``path_xy_ego (M, 2)`` is ordered along the direction of travel (M >= 1). A path that begins
-    ahead of the rear axle is joined to it by a straight line; beyond its end the points continue
-    in the direction of its last segment (straight ahead for a single point).
-    """
+def _projected(path_xy_ego: np.ndarray):
+    """The path ``(M, 2)`` as :func:`points_along_path` walks it: its points (joined to the rear axle
+    by a straight line when it begins ahead, repeated points dropped), segment vectors and lengths,
+    cumulative arc lengths, and the arc length of the rear axle's projection (the nearest point over
+    all segments; 0 without segments)."""
     p = np.asarray(path_xy_ego, np.float64).reshape(-1, 2)
     if p[0, 0] > 0.0:  # the path starts ahead: the car must get there first
         p = np.concatenate([np.zeros((1, 2)), p])
@@ -54,14 +51,35 @@ def points_along_path(path_xy_ego: np.ndarray, distances_m: np.ndarray) -> np.nd
     keep = seg > 1e-6
     p = np.concatenate([p[:1], p[1:][keep]])
     seg_vec, seg = seg_vec[keep], seg[keep]
-    if len(seg) == 0:
-        return np.stack([p[0] + [d, 0.0] for d in np.concatenate([[0.0], distances_m])])
     cum = np.concatenate([[0.0], np.cumsum(seg)])
-    # the rear axle's projection: the nearest point over all segments
+    if len(seg) == 0:
+        return p, seg_vec, seg, cum, 0.0
     t = np.clip(-(p[:-1] * seg_vec).sum(1) / seg ** 2, 0.0, 1.0)
     near = p[:-1] + t[:, None] * seg_vec
     k = int(np.argmin(np.hypot(near[:, 0], near[:, 1])))
-    s = cum[k] + t[k] * seg[k] + np.concatenate([[0.0], np.asarray(distances_m, np.float64)])
+    return p, seg_vec, seg, cum, float(cum[k] + t[k] * seg[k])
+
+
+def arc_length_to_end(path_xy_ego: np.ndarray) -> float:
+    """Arc length (m) along the path ``(M, 2)``, ordered as for :func:`points_along_path`, from the
+    rear axle's projection onto it to its last point (a path that begins ahead is joined to the rear
+    axle by a straight line)."""
+    _, _, _, cum, s0 = _projected(path_xy_ego)
+    return float(cum[-1] - s0)
+
+
+def points_along_path(path_xy_ego: np.ndarray, distances_m: np.ndarray) -> np.ndarray:
+    """Points ``(1 + K, 2)`` on a path at arc lengths ``0, distances_m (K,)`` from the rear axle's
+    projection onto it (m, ego frame).
+
+    ``path_xy_ego (M, 2)`` is ordered along the direction of travel (M >= 1). A path that begins
+    ahead of the rear axle is joined to it by a straight line; beyond its end the points continue
+    in the direction of its last segment (straight ahead for a single point).
+    """
+    p, seg_vec, seg, cum, s0 = _projected(path_xy_ego)
+    if len(seg) == 0:
+        return np.stack([p[0] + [d, 0.0] for d in np.concatenate([[0.0], distances_m])])
+    s = s0 + np.concatenate([[0.0], np.asarray(distances_m, np.float64)])
     out = np.stack([np.interp(s, cum, p[:, 0]), np.interp(s, cum, p[:, 1])], 1)
     beyond = s > cum[-1]
     if beyond.any():
