@@ -237,6 +237,28 @@ def _cmd_trace(args) -> int:
     return 0
 
 
+def _cmd_calibrate_gap(args) -> int:
+    import numpy as np
+    from tqdm import tqdm
+
+    from .eval.benchmark import make_agent
+    from .eval.gap_calibration import calibration_pairs, calibration_yaml, fit_gap_calibration
+    from .eval.supervisor_trace import trace_episode
+
+    _set_threads(args)
+    agent = make_agent(args.agent, args.checkpoint, _supervisor(args), args.backend, _onnx_dir(args, args.agent))
+    pairs = []
+    for name in tqdm(args.scenarios, unit="episode", desc="calibrate-gap"):
+        pairs.append(calibration_pairs(trace_episode(agent, name, args.seed)))
+    cal = fit_gap_calibration(*(np.concatenate(p) for p in zip(*pairs)))
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(calibration_yaml(cal, [f"{n} (seed {args.seed})" for n in args.scenarios]))
+    print(f"gap calibration: true gap = {cal.offset_m:+.3f} m + {cal.scale:.4f} x network gap over {cal.steps} steps; "
+          f"mean |error| {cal.raw_mean_abs_m:.3f} m as read, {cal.fitted_mean_abs_m:.3f} m calibrated")
+    print(f"supervisor config: {args.out}")
+    return 0
+
+
 def _cmd_open_loop(args) -> int:
     import json
 
@@ -445,6 +467,18 @@ def build_parser() -> argparse.ArgumentParser:
     _add_supervisor_args(p)
     _add_backend_args(p)
     p.set_defaults(func=_cmd_trace)
+
+    p = sub.add_parser("calibrate-gap", help="fit the supervisor's calibration of the network's gap on held-out "
+                                             "scenarios (a supervisor config to pass with --supervisor-config)")
+    p.add_argument("--agent", choices=NETWORK_AGENTS, default="e2e")
+    p.add_argument("--checkpoint", type=Path, default=None, help="default: the shipped network")
+    p.add_argument("--scenarios", nargs="+", default=[f"random_{s}" for s in range(90001, 90007)],
+                   help="scenarios it drives (default: six random training scenarios that no generated episode draws)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", type=Path, required=True, help="the supervisor config (YAML) to write")
+    _add_supervisor_args(p)
+    _add_backend_args(p)
+    p.set_defaults(func=_cmd_calibrate_gap)
 
     p = sub.add_parser("open-loop", help="a checkpoint's open-loop errors on a dataset split, overall, per gap "
                                          "range and per scenario tag")

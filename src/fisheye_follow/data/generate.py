@@ -150,6 +150,7 @@ class _LateStart:
 
 MAX_ATTEMPTS = 4
 MAX_TAG_DRAWS = 64  # with require_tag: draws looked at per episode for one that has the tag
+DRAW_SEED_STEP = 104_729  # a redraw's scenario seed is the episode's plus this times the draw
 
 
 def generate_episode(cfg: GenerateConfig, episode_id: int) -> EpisodeRecord:
@@ -161,7 +162,7 @@ def generate_episode(cfg: GenerateConfig, episode_id: int) -> EpisodeRecord:
     (not counted as attempts).
     """
     errors = []
-    seeds = (episode_seed(cfg.seed, episode_id) + draw * 104_729 for draw in range(MAX_TAG_DRAWS))
+    seeds = (episode_seed(cfg.seed, episode_id) + draw * DRAW_SEED_STEP for draw in range(MAX_TAG_DRAWS))
     if cfg.require_tag:
         seeds = (seed for seed in seeds if _has_tag(seed, cfg.require_tag))
     for attempt, seed in zip(range(MAX_ATTEMPTS), seeds):
