@@ -27,3 +27,7 @@ trail_blend: 0.0
 geometric_max_bearing_deg: 0.0
 trail_agree_deg: 0.0
 lead_brake_hold_s: 0.0
+# session 21's gap feedback off, so this file gives its session's settings on the newer release too
+gap_integral_gain: 0.0
+gap_on_trail: false
+stop_taper_per_s: 0.0

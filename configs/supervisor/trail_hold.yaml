@@ -1,6 +1,7 @@
-# The settings the shipped network (runs/full10) is measured with since session 20, and recorded in
-# its file by `release --supervisor-config`: trail_steer.yaml's (session 19) and a hold on the
-# stop-behind rule's braking test.
+# The settings the shipped network (runs/full10) was measured with in session 20, and recorded in
+# its file by `release --supervisor-config` then: trail_steer.yaml's (session 19) and a hold on the
+# stop-behind rule's braking test. Session 21 shipped gap_feedback.yaml; the last lines turn its gap
+# feedback off, so this file gives session 20's settings on either release.
 # - trail_steer.yaml: gap_law.yaml's longitudinal settings (session 17), the car steering on the
 #   lead's trail, the geometric range only within 10 degrees of the car's axis. That file's comments
 #   say why.
@@ -22,3 +23,7 @@ trail_blend: 1.0
 trail_agree_deg: 2.0
 geometric_max_bearing_deg: 10.0
 lead_brake_hold_s: 0.15
+# session 21's gap feedback off
+gap_integral_gain: 0.0
+gap_on_trail: false
+stop_taper_per_s: 0.0
