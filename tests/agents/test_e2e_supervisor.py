@@ -565,7 +565,7 @@ def test_braking_into_a_stop_is_tapered_where_the_gap_leaves_room_for_it(tiny_co
 
     def comfort(v, gap_m):
         agent.last_gap_m = gap_m
-        return agent._comfort(hard, v, 0.0)
+        return agent._comfort(hard, v)
 
     assert comfort(1.0, 3.0) == Command(accel_mps2=-2.3, steer_rad=0.1)  # 0.3 + 2 * 1 m/s
     assert comfort(0.2, 3.0).accel_mps2 == pytest.approx(-0.7)
@@ -580,14 +580,14 @@ def test_braking_into_a_stop_is_tapered_where_the_gap_leaves_room_for_it(tiny_co
 
 def test_pulling_away_the_command_rises_at_most_the_limit_from_zero(tiny_config):
     agent = _agent(tiny_config, start_rise_mps3=2.5, start_rise_below_mps=2.0)
-    agent._last_t, agent.last_cmd = 0.0, Command(accel_mps2=-1.0, steer_rad=0.0)
+    agent._guard_dt, agent.last_cmd = 0.05, Command(accel_mps2=-1.0, steer_rad=0.0)
     go = Command(accel_mps2=0.9, steer_rad=0.0)
-    assert agent._comfort(go, 0.0, 0.05).accel_mps2 == pytest.approx(0.125)  # at rest: from 0, not from -1
-    assert agent._comfort(go, 1.0, 0.05).accel_mps2 == pytest.approx(-0.875)  # rolling: from the brake
-    assert agent._comfort(go, 2.5, 0.05) == go  # above the speed: as asked
-    assert agent._comfort(Command(-2.0, 0.0), 0.0, 0.05).accel_mps2 == -2.0  # braking harder: never held back
-    agent._last_t = None  # the first step
-    assert agent._comfort(go, 0.0, 0.05) == go
+    assert agent._comfort(go, 0.0).accel_mps2 == pytest.approx(0.125)  # at rest: from 0, not from -1
+    assert agent._comfort(go, 1.0).accel_mps2 == pytest.approx(-0.875)  # rolling: from the brake
+    assert agent._comfort(go, 2.5) == go  # above the speed: as asked
+    assert agent._comfort(Command(-2.0, 0.0), 0.0).accel_mps2 == -2.0  # braking harder: never held back
+    agent._guard_dt = None  # the first step
+    assert agent._comfort(go, 0.0) == go
 
 
 def test_the_gap_integral_adds_the_gain_times_the_integrated_gap_error_within_its_bound(tiny_config):

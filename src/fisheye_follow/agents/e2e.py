@@ -116,8 +116,9 @@ class SupervisorConfig:
     # policy blend and the standing-lead test
     net_gap_scale: float = 1.0  # the network's gap is read as net_gap_offset_m + this * its straight gap:
     net_gap_offset_m: float = 0.0  # a calibration (fisheye-follow calibrate-gap fits it on held-out training
-    # scenarios). The shipped network reads the gap 0.2-0.4 m long at 5-8 m, and the car, holding what it
-    # read at d*, followed that much too close. 1 and 0: as the network reads it
+    # scenarios). By day the shipped network reads the gap 0.2-0.4 m long at 5-8 m, and the car, holding
+    # what it read at d*, followed that much too close; at night it reads it true (session 21: a day
+    # calibration put the car 0.38 m too far back on the night route). 1 and 0: as the network reads it
     gap_on_trail: bool = False  # with trail_blend: the network's distance to the lead is stretched by the
     # lead's trail, by its arc length from the car's projection to the lead over the straight distance (at
     # most max_trail_stretch). The metric's gap runs along the lead's path: in the roundabout it was 7.5 m
@@ -295,9 +296,9 @@ class E2EAgent:
         self._lead_speeds: list[tuple[float, float, float]] = []  # (t_s, the network's lead speed, 1)
         self._braking_since: float | None = None  # when the lead's speed line began to fall fast
         self._trail_stretch = 1.0  # gap_on_trail's stretch of the network's distance this step
-        self._last_t: float | None = None  # the last step that went through the supervisor's rules
+        self._guard_t: float | None = None  # the last step that went through the supervisor's rules ...
+        self._guard_dt: float | None = None  # ... and the time since the one before it (None: the first)
         self._gap_integral_ms = 0.0  # the time integral of the gap beyond d* (m s), for gap_integral_gain
-        self._integral_t: float | None = None  # when it was last taken on
         self._braked = False  # a rule braked the last guarded step
         self._recent: list[tuple[float, float, float, float]] = []  # (t_s, gap used, lead speed, lateral
         # lead position) over estimate_window_s
@@ -339,9 +340,8 @@ class E2EAgent:
                 self.interventions["lead_lost"] += 1
                 return self._slow_down(v, self.sup.lost_close_decel_mps2 if self._lost_close else
                                        self.sup.lost_decel_mps2)
-            cmd = self._comfort(self._guard(cmd, out, v, obs.t_s), v, obs.t_s)
+            cmd = self._comfort(self._guard(cmd, out, v, obs.t_s), v)
         self.last_cmd = cmd
-        self._last_t = obs.t_s
         return cmd
 
     def supervisor_state(self) -> dict:
@@ -485,6 +485,8 @@ class E2EAgent:
 
     def _guard(self, cmd: Command, out: EngineOutput, v: float, t_s: float = 0.0) -> Command:
         """Brake if the gap or the time-to-collision is below the limits."""
+        self._guard_dt = None if self._guard_t is None else t_s - self._guard_t
+        self._guard_t = t_s
         y = float(out.lead_pose[1])
         gap = self._network_gap(out)
         lead_v = max(float(out.lead_speed_mps), 0.0)
@@ -515,7 +517,7 @@ class E2EAgent:
         gap_mean, lead_mean = (float(m) for m in recent[:, :2].mean(axis=0))
         steady = self.sup.lead_steady_lateral_m > 0 and float(recent[:, 2].std()) <= self.sup.lead_steady_lateral_m
         plan = a = self._blend_policy(cmd.accel_mps2, gap_mean, lead_mean, v, net_gap_rate) + \
-            self._gap_integral(gap_mean, v, t_s)
+            self._gap_integral(gap_mean, v)
         a = min(a, self._stop_behind(gap, lead_v, lead_mean, v, t_s, steady))
         room = max(gap - 0.5, 0.1)  # braking distance left, with half a metre to spare
         need = -closing * closing / (2 * room) if closing > 0 else -1.5
@@ -566,9 +568,9 @@ class E2EAgent:
         law, _ = gap_policy_accel(gap_mean_m, v, lead_speed, 0.0)
         return plan_mps2 + self.sup.policy_blend * (law - plan_mps2)
 
-    def _comfort(self, cmd: Command, v: float, t_s: float) -> Command:
-        """The guarded command, braking tapered into a stop (``stop_taper_per_s``) and its rise limited
-        when pulling away (``start_rise_mps3``)."""
+    def _comfort(self, cmd: Command, v: float) -> Command:
+        """The command just guarded, braking tapered into a stop (``stop_taper_per_s``) and its rise
+        limited when pulling away (``start_rise_mps3``)."""
         a = cmd.accel_mps2
         k, floor = self.sup.stop_taper_per_s, self.sup.stop_taper_floor_mps2
         if k > 0 and a < -(floor + k * v) and v > 0.05 and self.last_gap_m is not None:
@@ -576,22 +578,21 @@ class E2EAgent:
             if to_rest_m <= self.last_gap_m - self.sup.stop_taper_room_m:
                 a = -(floor + k * v)
         rise = self.sup.start_rise_mps3
-        if rise > 0 and v < self.sup.start_rise_below_mps and self._last_t is not None:
+        if rise > 0 and v < self.sup.start_rise_below_mps and self._guard_dt is not None:
             before = self.last_cmd.accel_mps2 if v >= STANDING_MPS else max(self.last_cmd.accel_mps2, 0.0)
-            a = min(a, before + rise * (t_s - self._last_t))
+            a = min(a, before + rise * self._guard_dt)
         return cmd if a == cmd.accel_mps2 else Command(accel_mps2=a, steer_rad=cmd.steer_rad)
 
-    def _gap_integral(self, gap_mean_m: float, v: float, t_s: float) -> float:
+    def _gap_integral(self, gap_mean_m: float, v: float) -> float:
         """The integral term of ``gap_integral_gain`` (m/s^2): the gain times the time integral of
         ``gap_mean_m - d*(v)``, taken on while the car moves, the gap is near d* and the step before was
         not braked by a rule, and kept within ``gap_integral_max_mps2``."""
         if self.sup.gap_integral_gain <= 0:
             return 0.0
         err = gap_mean_m - FOLLOWING_POLICY.desired_gap_m(v)
-        last, self._integral_t = self._integral_t, t_s
-        if last is not None and v > 1.0 and abs(err) < self.sup.gap_integral_band_m and not self._braked:
+        if self._guard_dt is not None and v > 1.0 and abs(err) < self.sup.gap_integral_band_m and not self._braked:
             bound = self.sup.gap_integral_max_mps2 / self.sup.gap_integral_gain
-            self._gap_integral_ms = float(np.clip(self._gap_integral_ms + err * (t_s - last), -bound, bound))
+            self._gap_integral_ms = float(np.clip(self._gap_integral_ms + err * self._guard_dt, -bound, bound))
         return self.sup.gap_integral_gain * self._gap_integral_ms
 
     def _stop_behind(self, gap: float, lead_v: float, lead_mean_mps: float, v: float, t_s: float,
