@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-WARMUP_S = 3.0  # as the metrics: the first steps of an episode are left out
+from .metrics import WARMUP_S  # the first steps of an episode are left out, as the metrics leave them
 
 
 @dataclass(frozen=True)
