@@ -540,7 +540,7 @@ def test_on_the_trail_the_network_distance_is_stretched_by_the_arc_over_the_chor
         agent = _agent(tiny_config, **{"trail_blend": 1.0, "gap_on_trail": True, **sup})
         for k, phi in enumerate(np.linspace(0.0, phi_end, 60)):
             agent._trail.add(0.05 * k, (0.0, 0.0, 0.0), (r * np.sin(phi), r * (1 - np.cos(phi))))
-        return agent._stretch_on_trail((0.0, 0.0, 0.0))
+        return agent._stretch_on_trail(agent._recent_trail((0.0, 0.0, 0.0)))
 
     assert stretch(turn) == pytest.approx(turn / (2 * np.sin(turn / 2)), rel=0.02)  # 1.21 (smoothing cuts in)
     assert stretch(turn, max_trail_stretch=1.1) == 1.1

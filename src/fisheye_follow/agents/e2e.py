@@ -314,7 +314,8 @@ class E2EAgent:
         v = float(odo.speed_mps) if np.isfinite(odo.speed_mps) else 0.0
         yaw_rate = float(odo.yaw_rate_radps) if np.isfinite(odo.yaw_rate_radps) else 0.0
         self._extend_trail(out, obs)
-        self._trail_stretch = self._stretch_on_trail(odo.pose_odom)
+        trail = self._recent_trail(odo.pose_odom)
+        self._trail_stretch = self._stretch_on_trail(trail)
         waypoints = self._waypoints(out, obs)
         seen = waypoints is not None and out.mask_cells > 0 and not self._vanishing(out.mask_cells, obs.t_s, v)
         if seen:
@@ -322,7 +323,7 @@ class E2EAgent:
         if waypoints is None:
             self.interventions["fault"] += 1
             return self._slow_down(v)
-        self.last_steer_path = self._steer_path(waypoints, odo.pose_odom)
+        self.last_steer_path = self._steer_path(waypoints, trail)
         cmd = self.follower.command(waypoints, v, yaw_rate, self.last_steer_path)
         if self.sup.enabled:
             lost_for = obs.t_s - (self.last_seen_t if self.last_seen_t is not None else obs.t_s)
@@ -385,30 +386,33 @@ class E2EAgent:
             self._bearing_of = (out, t_s, blob_bearing(out.keep, self._azimuth) if ok else None)
         return self._bearing_of[2]
 
-    def _steer_path(self, waypoints: np.ndarray, odom_pose) -> np.ndarray | None:
-        """The path to steer on with ``trail_blend`` (``(1 + K, 2)`` ego frame), None without it (the plan's)."""
-        b = self.sup.trail_blend
-        if not self.sup.enabled or b <= 0.0 or len(self._trail) == 0:
+    def _steer_path(self, waypoints: np.ndarray, trail: np.ndarray | None) -> np.ndarray | None:
+        """The path to steer on with ``trail_blend`` (``(1 + K, 2)`` ego frame) from the plan and the
+        :meth:`_recent_trail`; None without it (the plan's)."""
+        if trail is None:
             return None
+        b = self.sup.trail_blend
         plan = np.concatenate([np.zeros((1, 2)), np.asarray(waypoints, np.float64)])
         dist = np.cumsum(np.hypot(*np.diff(plan, axis=0).T))
-        return (1.0 - b) * plan + b * points_along_path(self._recent_trail(odom_pose), dist)
+        return (1.0 - b) * plan + b * points_along_path(trail, dist)
 
-    def _recent_trail(self, odom_pose) -> np.ndarray:
-        """The trail in the ego frame, oldest first ``(M, 2)``, back from the lead no farther than twice
-        its distance and 5 m along it (no loop that comes back near the car)."""
+    def _recent_trail(self, odom_pose) -> np.ndarray | None:
+        """With ``trail_blend``, the trail in the ego frame, oldest first ``(M, 2)``, back from the lead no
+        farther than twice its distance and 5 m along it (no loop that comes back near the car); None
+        without it, or before the lead joined the trail."""
+        if not self.sup.enabled or self.sup.trail_blend <= 0.0 or len(self._trail) == 0:
+            return None
         trail = self._trail.trail_ego(odom_pose)  # head (the lead now) first
         head_m = float(np.hypot(*trail[0]))
         seg = np.hypot(*np.diff(trail, axis=0).T)
         n = 1 + int(np.searchsorted(np.cumsum(seg), 2.0 * head_m + 5.0))
         return trail[:n][::-1]
 
-    def _stretch_on_trail(self, odom_pose) -> float:
-        """With ``gap_on_trail``: the trail's arc length from the car's projection to the lead over the
-        straight distance to it, within 1 and ``max_trail_stretch``; 1 otherwise."""
-        if not (self.sup.enabled and self.sup.gap_on_trail and self.sup.trail_blend > 0.0 and len(self._trail)):
+    def _stretch_on_trail(self, trail: np.ndarray | None) -> float:
+        """With ``gap_on_trail``: the :meth:`_recent_trail`'s arc length from the car's projection to the
+        lead over the straight distance to it, within 1 and ``max_trail_stretch``; 1 otherwise."""
+        if not self.sup.gap_on_trail or trail is None:
             return 1.0
-        trail = self._recent_trail(odom_pose)
         chord = float(np.hypot(*trail[-1]))
         if chord < 1.0:
             return 1.0
