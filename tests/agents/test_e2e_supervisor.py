@@ -498,6 +498,30 @@ def test_a_lead_speed_fall_must_last_the_hold_before_the_car_stops_behind_it(tin
     assert all(a == 0.0 for a in accels(hold, dip))
 
 
+def test_a_lead_that_slows_gently_for_long_is_stopped_behind_on_the_longer_line(tiny_config):
+    gap, v, decel = 6.0, 5.0, 1.2  # the route's stops: gentler than lead_brake_mps2 over its short line
+    cruise = Command(accel_mps2=0.0, steer_rad=0.0)
+
+    def accels(slowing_mps2, speeds):
+        agent = _agent(tiny_config, lead_brake_mps2=2.0, lead_slowing_mps2=slowing_mps2, lead_slowing_window_s=1.0)
+        agent._ground_x = None
+        return agent, [agent._guard(cruise, _at_gap(gap, s), v=v, t_s=0.05 * k).accel_mps2
+                       for k, s in enumerate(speeds)]
+
+    speeds = [v] * 20 + [v - decel * 0.05 * k for k in range(1, 31)]
+    _, off = accels(0.0, speeds)
+    agent, on = accels(0.8, speeds)
+    lead_v = speeds[-1]
+    stop = -v * v / (2 * (gap + lead_v * lead_v / (2 * decel) - agent.sup.lead_stop_margin_m))
+    assert stop < -1.0 and on[-1] == pytest.approx(stop, abs=0.05)  # on the fitted 1.2 m/s^2
+    assert min(off) > stop + 1.0  # the short line never fires: the time-to-collision rules alone brake less
+    assert all(a == 0.0 for a in on[:20] + off[:20])
+    # a lead at a steady speed whose network speed scatters by 0.5 m/s is not braked for
+    rng = np.random.default_rng(0)
+    _, steady = accels(0.8, list(v + rng.uniform(-0.25, 0.25, 60)))
+    assert all(a == 0.0 for a in steady)
+
+
 def test_the_policy_blend_replaces_a_share_of_the_plan_by_the_gap_law_on_the_gap_and_its_rate(tiny_config):
     from fisheye_follow.control.longitudinal import gap_policy_accel
     from fisheye_follow.protocol import FOLLOWING_POLICY

@@ -150,6 +150,14 @@ class SupervisorConfig:
     # without a break (0: at once). The network's speed of a lead cruising at 3.5 m/s scatters by 0.5 m/s
     # (4.44 to 3.46 m/s in 0.3 s), and the line fired for 1-3 steps at a time: brake pulses of -1.7 to
     # -2.9 m/s^2. A hold of 0.15 s took route seed 0 from 25 jerk events to 16
+    lead_slowing_mps2: float = 0.0  # >0: a second, slower test of the same kind: a lead whose network speed
+    # falls faster than this on a line over lead_slowing_window_s (for lead_brake_hold_s) is taken to keep
+    # slowing so. A lead that slows gently to a stop (1.2 m/s^2 at the route's stops) hardly ever crossed
+    # lead_brake_mps2, and the car, on the plan and the gap law with the network's late lead speed, stood
+    # 1.9 m behind it (d* 4 m). In cruise it fires too, but then mostly asks less than the rule's 1 m/s^2:
+    # offline, on route seed 0's trace, it braked harder than the command in 10 of the 5,880 steps where
+    # the lead kept its speed (-1.0 to -1.7 m/s^2, right after the lead had slowed). 0: off
+    lead_slowing_window_s: float = 1.0
     lead_standing_mps: float = 0.0  # >0: a lead whose network speed (averaged over estimate_window_s) is
     # below this is taken to stand, and the car brakes to stop lead_stop_margin_m behind it. 0: off
     lead_stop_margin_m: float = 3.5  # the gap aimed for behind a braking or standing lead
@@ -294,6 +302,7 @@ class E2EAgent:
         self._cells: list[tuple[float, int]] = []  # (t_s, lifted mask cells) over the last second
         self._net_gaps: list[tuple[float, float, float]] = []  # (t_s, the network's gap, 1) over the rate window
         self._lead_speeds: list[tuple[float, float, float]] = []  # (t_s, the network's lead speed, 1)
+        self._lead_speeds_slow: list[tuple[float, float, float]] = []  # the same, for lead_slowing_mps2
         self._braking_since: float | None = None  # when the lead's speed line began to fall fast
         self._trail_stretch = 1.0  # gap_on_trail's stretch of the network's distance this step
         self._guard_t: float | None = None  # the last step that went through the supervisor's rules ...
@@ -602,15 +611,21 @@ class E2EAgent:
     def _stop_behind(self, gap: float, lead_v: float, lead_mean_mps: float, v: float, t_s: float,
                      steady: bool) -> float:
         """The deceleration that stops the car ``lead_stop_margin_m`` behind where a braking lead will
-        stand (its network speed ``lead_v`` has fallen faster than ``lead_brake_mps2`` for
-        ``lead_brake_hold_s``, and keeps falling so) or behind a standing lead (its averaged speed
-        below ``lead_standing_mps``); +inf when neither, or when it is gentler than 1 m/s^2.
+        stand (its network speed ``lead_v`` has fallen faster than ``lead_brake_mps2``, or on the longer
+        line faster than ``lead_slowing_mps2``, for ``lead_brake_hold_s``, and keeps falling so) or behind
+        a standing lead (its averaged speed below ``lead_standing_mps``); +inf when neither, or when it is
+        gentler than 1 m/s^2.
         ``steady``: the lead's pose holds still, and the braking distance is not kept to
         ``lead_stop_room_share`` of the way."""
         lead_a = None
         if self.sup.lead_brake_mps2 > 0:  # the line fit only where it is used (every step of the hot path)
             self._lead_speeds, lead_a = _windowed_rate(self._lead_speeds, t_s, lead_v, self.sup.lead_brake_window_s)
         falling = lead_a is not None and lead_a < -self.sup.lead_brake_mps2
+        if self.sup.lead_slowing_mps2 > 0:
+            self._lead_speeds_slow, slow_a = _windowed_rate(self._lead_speeds_slow, t_s, lead_v,
+                                                            self.sup.lead_slowing_window_s)
+            if not falling and slow_a is not None and slow_a < -self.sup.lead_slowing_mps2:
+                falling, lead_a = True, slow_a
         if not falling:
             self._braking_since = None
         elif self._braking_since is None:
