@@ -1,6 +1,7 @@
-# The settings the shipped network (runs/full10) is measured with since session 21, and recorded in
-# its file by `release --supervisor-config`: trail_hold.yaml's (session 20) and the gap kept by
-# feedback on the gap along the lead's path.
+# The settings the shipped network (runs/full10) was measured with in session 21, and recorded in
+# its file by `release --supervisor-config` then: trail_hold.yaml's (session 20) and the gap kept by
+# feedback on the gap along the lead's path. Session 22 shipped whole_margin.yaml; the last lines
+# turn its two changes off, so this file gives session 21's settings on either release.
 # - trail_hold.yaml: the car steers on the lead's trail, the stop-behind rule holds back brake
 #   pulses; that file's comments (and those it names) say why.
 # - policy_blend 0.75 (0.5 before): three quarters of the plan's acceleration is the gap law's.
@@ -32,3 +33,6 @@ lead_brake_hold_s: 0.15
 gap_integral_gain: 0.03
 gap_on_trail: true
 stop_taper_per_s: 2.0
+# session 22's stops with the whole margin off
+lead_steady_lateral_m: 0.0
+lead_slowing_mps2: 0.0

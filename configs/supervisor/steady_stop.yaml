@@ -23,3 +23,5 @@ lead_brake_hold_s: 0.0
 gap_integral_gain: 0.0
 gap_on_trail: false
 stop_taper_per_s: 0.0
+# session 22's slower braking test off, likewise
+lead_slowing_mps2: 0.0

@@ -27,3 +27,6 @@ lead_brake_hold_s: 0.15
 gap_integral_gain: 0.0
 gap_on_trail: false
 stop_taper_per_s: 0.0
+# session 22's stops with the whole margin off, likewise
+lead_steady_lateral_m: 0.0
+lead_slowing_mps2: 0.0
