@@ -154,7 +154,9 @@ class SupervisorConfig:
     # falls faster than this on a line over lead_slowing_window_s (for lead_brake_hold_s) is taken to keep
     # slowing so. A lead that slows gently to a stop (1.2 m/s^2 at the route's stops) hardly ever crossed
     # lead_brake_mps2, and the car, on the plan and the gap law with the network's late lead speed, stood
-    # 1.9 m behind it (d* 4 m). In cruise it fires too, but then mostly asks less than the rule's 1 m/s^2:
+    # 1.9 m behind it (d* 4 m). Alone this changes little (the room share holds its braking to half the
+    # way); with lead_steady_lateral_m the car stood 3.3-4.3 m behind it (route seed 0, session 22).
+    # In cruise it fires too, but then mostly asks less than the rule's 1 m/s^2:
     # offline, on route seed 0's trace, it braked harder than the command in 10 of the 5,880 steps where
     # the lead kept its speed (-1.0 to -1.7 m/s^2, right after the lead had slowed). 0: off
     lead_slowing_window_s: float = 1.0
