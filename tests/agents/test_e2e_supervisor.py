@@ -541,6 +541,26 @@ def test_the_policy_blend_replaces_a_share_of_the_plan_by_the_gap_law_on_the_gap
         assert (cmd.accel_mps2 > plan) == (shrink_mps == 0.0)  # a gap 1.5 m long and steady: close in
 
 
+def test_the_blend_mixes_the_two_lead_speeds_and_pulling_away_takes_the_faster(tiny_config):
+    from fisheye_follow.control.longitudinal import gap_policy_accel
+
+    agent = _agent(tiny_config, policy_blend=1.0, pull_away_below_mps=2.0)
+
+    def law(gap_m, v, lead_v):
+        return gap_policy_accel(gap_m, v, lead_v, 0.0)[0]
+
+    # standing, the network reads the lead pulling away at 0.8 m/s while its gap has hardly grown yet
+    assert agent._blend_policy(0.0, 3.95, 0.8, 0.0, 0.1) == pytest.approx(law(3.95, 0.0, 0.8))
+    assert law(3.95, 0.0, 0.8) > 0.5 > law(3.95, 0.0, 0.1)
+    assert agent._blend_policy(0.0, 3.95, 0.8, 0.0, 1.2) == pytest.approx(law(3.95, 0.0, 1.2))  # the gap's
+    assert agent._blend_policy(0.0, 6.0, 5.0, 3.0, 0.1) == pytest.approx(law(6.0, 3.0, 3.1))  # above: the gap's
+    off = _agent(tiny_config, policy_blend=1.0)
+    assert off._blend_policy(0.0, 3.95, 0.8, 0.0, 0.1) == pytest.approx(law(3.95, 0.0, 0.1))
+    # a share of the network's own speed: the mix of the two
+    mixed = _agent(tiny_config, policy_blend=1.0, blend_net_speed_share=0.25)
+    assert mixed._blend_policy(0.0, 6.0, 5.0, 3.0, 0.2) == pytest.approx(law(6.0, 3.0, 0.75 * 3.2 + 0.25 * 5.0))
+
+
 def test_the_calibrated_network_gap_is_the_one_the_rules_use(tiny_config):
     cruise = Command(accel_mps2=0.0, steer_rad=0.0)
     for scale, offset in ((1.0, 0.0), (0.93, 0.08), (1.0, -0.4)):
@@ -692,6 +712,27 @@ def test_a_lead_whose_pose_holds_still_is_stopped_behind_with_the_whole_margin(t
     assert got[0.0] == got[0.1] == -7.0  # a steady pose: the whole margin, as with no share
     assert abs(got[0.8] - (-v * v / (2 * 0.5 * used[0.8]))) < 1e-9  # a jumping one: half the way
     assert got[0.8] > -6.0
+
+
+def test_a_car_at_a_crawl_behind_a_standing_lead_stops_gently_and_stays(tiny_config):
+    hold = dict(lead_standing_mps=0.5, standstill_hold_gap_m=5.0, standstill_hold_mps2=0.3)
+
+    def last(plan_mps2, gap_m=4.0, lead_v=0.2, v=0.1, **sup):
+        agent = _agent(tiny_config, **{**hold, **sup})
+        agent._ground_x = None
+        for k in range(12):
+            cmd = agent._guard(Command(plan_mps2, 0.0), _at_gap(gap_m, lead_v), v=v, t_s=0.05 * k)
+        return cmd.accel_mps2
+
+    assert last(0.4) == pytest.approx(-0.3)  # the plan would creep closer: held
+    assert last(0.4, v=0.0) == pytest.approx(-0.3)
+    assert last(-1.2) == pytest.approx(-0.3)  # rolling: stopped on the gentle braking, not the plan's
+    assert last(0.4, standstill_hold_gap_m=0.0) == pytest.approx(0.4)  # off
+    assert last(0.4, lead_v=0.8) == pytest.approx(0.4)  # the lead reads moving off: the plan
+    assert last(0.4, gap_m=5.5) == pytest.approx(0.4)  # farther back than the hold's gap: the plan
+    assert last(0.4, v=0.5) > 0.0  # above STANDING_MPS the hold does not act
+    close = last(-1.2, gap_m=1.8)  # below min_gap_m: the rules' harder braking stands
+    assert close <= -1.2
 
 
 def test_the_mask_bearing_is_the_mean_azimuth_of_the_largest_blob_and_on_bearing_keeps_the_distance(tiny_config):

@@ -112,6 +112,17 @@ class SupervisorConfig:
     # estimate_window_s) and the lead's speed (the ego's plus the rate of the network's gap): gap feedback
     # and speed-matching damping. The plan matches the lead's speed but hardly corrects the gap (it closed
     # to 4.1 m behind a lead at 3.5 m/s, d* 5.75 m, and held it there) and swings after every stop. 0: off
+    blend_net_speed_share: float = 0.0  # >0: the policy blend's lead speed is this share the network's own
+    # (averaged over estimate_window_s) and the rest the ego's plus the rate of the network's gap. In
+    # steady cruise that rate scattered by 0.34 m/s about the truth (the network's gap jumps by 0.5 m
+    # for a few steps: +1.2 m/s for half a second and a command of +0.9 m/s^2), the network's averaged
+    # speed by 0.21 m/s; but the network's speed lags a lead that brakes (0.69 m/s fast on average
+    # while the lead slowed, route seed 0, session 22; the rate: 0.01). 0: the rate alone
+    pull_away_below_mps: float = 0.0  # >0: below this speed the policy blend takes the lead's speed as the
+    # larger of its two estimates, the network's own (averaged over estimate_window_s) and the ego's plus
+    # the rate of the network's gap. Pulling away behind a lead that starts, the gap's rate (a line over
+    # range_rate_window_s) rose a second late, and the car stood until the gap used had grown past d*(0):
+    # it pulled away 1-1.5 s after the lead (accel_0_20 and the route's starts, session 22). 0: off
     estimate_window_s: float = 0.5  # the gap used and the network's lead speed averaged over this, for the
     # policy blend and the standing-lead test
     net_gap_scale: float = 1.0  # the network's gap is read as net_gap_offset_m + this * its straight gap:
@@ -163,6 +174,13 @@ class SupervisorConfig:
     lead_standing_mps: float = 0.0  # >0: a lead whose network speed (averaged over estimate_window_s) is
     # below this is taken to stand, and the car brakes to stop lead_stop_margin_m behind it. 0: off
     lead_stop_margin_m: float = 3.5  # the gap aimed for behind a braking or standing lead
+    standstill_hold_gap_m: float = 0.0  # >0: a car below STANDING_MPS whose gap used (averaged over
+    # estimate_window_s) is below this, behind a lead that stands (its averaged network speed below
+    # lead_standing_mps), brakes at standstill_hold_mps2 and no harder unless the gap is below min_gap_m:
+    # it stops gently and stays. The network reads a standing lead at 0.1-0.9 m/s, the plan and the gap
+    # law crept the standing car 0.5 m closer in two moves of +0.4 m/s^2, and each stop at the end of
+    # those, on -0.6 to -1 m/s^2, was an uncomfortable jerk event (route seed 0, session 22). 0: off
+    standstill_hold_mps2: float = 0.3
     lead_stop_room_share: float = 0.0  # ... but the braking distance is at least this share of the way to
     # where the lead will stand: on the dusk route the network read the gap 2.3 m short for a second (it
     # lifted a standing car with the lead), the margin asked for -7 m/s^2, and the car stood while the
@@ -564,6 +582,10 @@ class E2EAgent:
             self._standstill_armed = False
         if self._standing_close:
             a = min(a, -1.0)  # standing close behind the lead: wait until it moves off
+        if (v < STANDING_MPS and gap_mean < self.sup.standstill_hold_gap_m
+                and lead_mean < self.sup.lead_standing_mps):
+            hold = -self.sup.standstill_hold_mps2  # (stops from 0.3 m/s within 0.15 m)
+            a = hold if gap >= self.sup.min_gap_m else min(a, hold)
         a = max(ACTUATOR_LIMITS.accel_min_mps2, a)
         self._braked = a < plan
         if self._braked:
@@ -574,12 +596,16 @@ class E2EAgent:
                       net_gap_rate: float | None) -> float:
         """The plan's acceleration with ``policy_blend`` of it replaced by the gap law's, on the gap used
         averaged over ``estimate_window_s`` and the lead's speed taken as the ego's plus the rate of the
-        network's gap (the averaged network lead speed while that rate is not known yet)."""
+        network's gap, mixed with ``blend_net_speed_share`` of the averaged network lead speed (that speed
+        alone while the rate is not known yet; the faster of the two below ``pull_away_below_mps``)."""
         if self.sup.policy_blend <= 0:
             return plan_mps2
         # the lead's speed as the ego's plus the rate of the network's gap: the network's own lead speed
         # lagged 2 s behind a lead that sped up out of a right-angle turn (3.8 m/s for 5.5)
-        lead_speed = lead_mean_mps if net_gap_rate is None else v + net_gap_rate
+        w = self.sup.blend_net_speed_share
+        lead_speed = lead_mean_mps if net_gap_rate is None else (1.0 - w) * (v + net_gap_rate) + w * lead_mean_mps
+        if v < self.sup.pull_away_below_mps:
+            lead_speed = max(lead_speed, lead_mean_mps)
         law, _ = gap_policy_accel(gap_mean_m, v, lead_speed, 0.0)
         return plan_mps2 + self.sup.policy_blend * (law - plan_mps2)
 
