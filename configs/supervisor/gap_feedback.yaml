@@ -36,3 +36,6 @@ stop_taper_per_s: 2.0
 # session 22's stops with the whole margin off
 lead_steady_lateral_m: 0.0
 lead_slowing_mps2: 0.0
+# session 23's standstill hold and pulling away off, likewise
+standstill_hold_gap_m: 0.0
+pull_away_below_mps: 0.0

@@ -25,3 +25,6 @@ gap_on_trail: false
 stop_taper_per_s: 0.0
 # session 22's slower braking test off, likewise
 lead_slowing_mps2: 0.0
+# session 23's standstill hold and pulling away off, likewise
+standstill_hold_gap_m: 0.0
+pull_away_below_mps: 0.0

@@ -33,3 +33,6 @@ gap_on_trail: true
 stop_taper_per_s: 2.0
 lead_steady_lateral_m: 0.3
 lead_slowing_mps2: 0.8
+# session 23's standstill hold and pulling away off, so this file gives its session's settings on the newer release too
+standstill_hold_gap_m: 0.0
+pull_away_below_mps: 0.0

@@ -545,6 +545,7 @@ def test_the_blend_mixes_the_two_lead_speeds_and_pulling_away_takes_the_faster(t
     from fisheye_follow.control.longitudinal import gap_policy_accel
 
     agent = _agent(tiny_config, policy_blend=1.0, pull_away_below_mps=2.0)
+    agent._held = True  # the standstill hold has held the car
 
     def law(gap_m, v, lead_v):
         return gap_policy_accel(gap_m, v, lead_v, 0.0)[0]
@@ -556,6 +557,8 @@ def test_the_blend_mixes_the_two_lead_speeds_and_pulling_away_takes_the_faster(t
     assert agent._blend_policy(0.0, 6.0, 5.0, 3.0, 0.1) == pytest.approx(law(6.0, 3.0, 3.1))  # above: the gap's
     off = _agent(tiny_config, policy_blend=1.0)
     assert off._blend_policy(0.0, 3.95, 0.8, 0.0, 0.1) == pytest.approx(law(3.95, 0.0, 0.1))
+    agent._held = False  # rolling into a stop, before the hold: the network's lagging speed is not taken
+    assert agent._blend_policy(0.0, 3.95, 0.8, 0.2, 0.1) == pytest.approx(law(3.95, 0.2, 0.3))
     # a share of the network's own speed: the mix of the two
     mixed = _agent(tiny_config, policy_blend=1.0, blend_net_speed_share=0.25)
     assert mixed._blend_policy(0.0, 6.0, 5.0, 3.0, 0.2) == pytest.approx(law(6.0, 3.0, 0.75 * 3.2 + 0.25 * 5.0))
@@ -733,6 +736,12 @@ def test_a_car_at_a_crawl_behind_a_standing_lead_stops_gently_and_stays(tiny_con
     assert last(0.4, v=0.5) > 0.0  # above STANDING_MPS the hold does not act
     close = last(-1.2, gap_m=1.8)  # below min_gap_m: the rules' harder braking stands
     assert close <= -1.2
+    # the hold marks the car as held (for pull_away_below_mps) until it is that fast again
+    agent = _agent(tiny_config, **hold, pull_away_below_mps=2.0)
+    agent._ground_x = None
+    for k, v in enumerate([0.1] * 12 + [1.5, 2.5]):
+        agent._guard(Command(0.4, 0.0), _at_gap(4.0, 0.2 if k < 12 else 1.0), v=v, t_s=0.05 * k)
+        assert agent._held == (k < 13), k  # held at 0.1 m/s, still at 1.5, no more at 2.5
 
 
 def test_the_mask_bearing_is_the_mean_azimuth_of_the_largest_blob_and_on_bearing_keeps_the_distance(tiny_config):

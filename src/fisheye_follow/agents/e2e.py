@@ -118,11 +118,14 @@ class SupervisorConfig:
     # for a few steps: +1.2 m/s for half a second and a command of +0.9 m/s^2), the network's averaged
     # speed by 0.21 m/s; but the network's speed lags a lead that brakes (0.69 m/s fast on average
     # while the lead slowed, route seed 0, session 22; the rate: 0.01). 0: the rate alone
-    pull_away_below_mps: float = 0.0  # >0: below this speed the policy blend takes the lead's speed as the
-    # larger of its two estimates, the network's own (averaged over estimate_window_s) and the ego's plus
-    # the rate of the network's gap. Pulling away behind a lead that starts, the gap's rate (a line over
+    pull_away_below_mps: float = 0.0  # >0: with standstill_hold_gap_m, once the hold has held the car and
+    # until it is this fast again, the policy blend takes the lead's speed as the larger of its two
+    # estimates, the network's own (averaged over estimate_window_s) and the ego's plus the rate of the
+    # network's gap. Pulling away behind a lead that starts, the gap's rate (a line over
     # range_rate_window_s) rose a second late, and the car stood until the gap used had grown past d*(0):
-    # it pulled away 1-1.5 s after the lead (accel_0_20 and the route's starts, session 22). 0: off
+    # it pulled away 1-1.5 s after the lead (accel_0_20 and the route's starts, session 22). Only after
+    # the hold: the network's speed of a lead that has just stopped lags by 0.5 s, and the car rolling
+    # into the stop pulled away on it at +0.8 to +1 m/s^2 (route seed 0). 0: off
     estimate_window_s: float = 0.5  # the gap used and the network's lead speed averaged over this, for the
     # policy blend and the standing-lead test
     net_gap_scale: float = 1.0  # the network's gap is read as net_gap_offset_m + this * its straight gap:
@@ -333,6 +336,7 @@ class E2EAgent:
         # lead position) over estimate_window_s
         self._gaps: list[tuple[float, float]] = []  # (t_s, gap used) over the standstill memory
         self._standing_close = False  # latched: stopped close behind the lead
+        self._held = False  # the standstill hold held the car since it was last pull_away_below_mps fast
         self._standstill_armed = True  # the latch sets only when the car has come to rest since its last release
         self._lost_close = False  # latched when a close lead is lost: stop until it is seen well ahead
 
@@ -582,10 +586,13 @@ class E2EAgent:
             self._standstill_armed = False
         if self._standing_close:
             a = min(a, -1.0)  # standing close behind the lead: wait until it moves off
+        if v >= self.sup.pull_away_below_mps:
+            self._held = False
         if (v < STANDING_MPS and gap_mean < self.sup.standstill_hold_gap_m
                 and lead_mean < self.sup.lead_standing_mps):
             hold = -self.sup.standstill_hold_mps2  # (stops from 0.3 m/s within 0.15 m)
             a = hold if gap >= self.sup.min_gap_m else min(a, hold)
+            self._held = True
         a = max(ACTUATOR_LIMITS.accel_min_mps2, a)
         self._braked = a < plan
         if self._braked:
@@ -604,7 +611,7 @@ class E2EAgent:
         # lagged 2 s behind a lead that sped up out of a right-angle turn (3.8 m/s for 5.5)
         w = self.sup.blend_net_speed_share
         lead_speed = lead_mean_mps if net_gap_rate is None else (1.0 - w) * (v + net_gap_rate) + w * lead_mean_mps
-        if v < self.sup.pull_away_below_mps:
+        if self._held and v < self.sup.pull_away_below_mps:
             lead_speed = max(lead_speed, lead_mean_mps)
         law, _ = gap_policy_accel(gap_mean_m, v, lead_speed, 0.0)
         return plan_mps2 + self.sup.policy_blend * (law - plan_mps2)
