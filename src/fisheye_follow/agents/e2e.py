@@ -117,13 +117,15 @@ class SupervisorConfig:
     # steady cruise that rate scattered by 0.34 m/s about the truth (the network's gap jumps by 0.5 m
     # for a few steps: +1.2 m/s for half a second and a command of +0.9 m/s^2), the network's averaged
     # speed by 0.21 m/s; but the network's speed lags a lead that brakes (0.69 m/s fast on average
-    # while the lead slowed, route seed 0, session 22; the rate: 0.01). 0: the rate alone
+    # while the lead slowed, route seed 0, session 22; the rate: 0.01). Measured, not shipped: a share of
+    # 0.25-0.5 took route seed 0 from 24 jerk events to 21-23, but its avg e_long from 0.39 m to 0.41-0.46
+    # and accel_0_20's max e_long from 4.64 m to 4.79 (session 23). 0: the rate alone
     pull_away_below_mps: float = 0.0  # >0: with standstill_hold_gap_m, once the hold has held the car and
     # until it is this fast again, the policy blend takes the lead's speed as the larger of its two
     # estimates, the network's own (averaged over estimate_window_s) and the ego's plus the rate of the
     # network's gap. Pulling away behind a lead that starts, the gap's rate (a line over
     # range_rate_window_s) rose a second late, and the car stood until the gap used had grown past d*(0):
-    # it pulled away 1-1.5 s after the lead (accel_0_20 and the route's starts, session 22). Only after
+    # it rolled 1.35-1.8 s after the lead (accel_0_20 and the route's starts, session 22). Only after
     # the hold: the network's speed of a lead that has just stopped lags by 0.5 s, and the car rolling
     # into the stop pulled away on it at +0.8 to +1 m/s^2 (route seed 0). 0: off
     estimate_window_s: float = 0.5  # the gap used and the network's lead speed averaged over this, for the
@@ -604,7 +606,8 @@ class E2EAgent:
         """The plan's acceleration with ``policy_blend`` of it replaced by the gap law's, on the gap used
         averaged over ``estimate_window_s`` and the lead's speed taken as the ego's plus the rate of the
         network's gap, mixed with ``blend_net_speed_share`` of the averaged network lead speed (that speed
-        alone while the rate is not known yet; the faster of the two below ``pull_away_below_mps``)."""
+        alone while the rate is not known yet; the faster of the two below ``pull_away_below_mps`` once the
+        standstill hold has held the car)."""
         if self.sup.policy_blend <= 0:
             return plan_mps2
         # the lead's speed as the ego's plus the rate of the network's gap: the network's own lead speed
