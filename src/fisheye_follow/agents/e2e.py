@@ -590,7 +590,7 @@ class E2EAgent:
             a = min(a, -1.0)  # standing close behind the lead: wait until it moves off
         if v >= self.sup.pull_away_below_mps:
             self._held = False
-        if (v < STANDING_MPS and gap_mean < self.sup.standstill_hold_gap_m
+        if (self.sup.standstill_hold_gap_m > 0 and v < STANDING_MPS and gap_mean < self.sup.standstill_hold_gap_m
                 and lead_mean < self.sup.lead_standing_mps):
             hold = -self.sup.standstill_hold_mps2  # (stops from 0.3 m/s within 0.15 m)
             a = hold if gap >= self.sup.min_gap_m else min(a, hold)
