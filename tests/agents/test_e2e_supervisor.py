@@ -819,6 +819,43 @@ def test_near_the_axis_the_trail_takes_the_networks_bearing_and_off_it_the_masks
         assert abs(got - want) < np.radians(3.5)  # the mask's cell is the nearest to the lead's bearing
 
 
+def _trail_head_after_a_jump(agent, jump_s, v=4.0, dt=0.05):
+    """Steps ``agent`` behind a lead seen 10 m ahead on y = 0 for 2 s, then ``jump_s`` seconds of it read
+    3 m to the left, then 0.5 s on y = 0 again; the trail's head (ego frame) at the end of the jump and at
+    the end."""
+    from fisheye_follow.agents.base import Observation
+    from fisheye_follow.sim.odometry import OdometryReading
+
+    on, off = _lead_seen_at(agent, (10.0, 0.0)), _lead_seen_at(agent, (10.0, 3.0))
+    heads, t_jump = [], 2.0 + jump_s
+    for k in range(int(round((t_jump + 0.5) / dt))):
+        t = dt * k
+        agent.engine.step = lambda *a, out=(off if 2.0 <= t < t_jump - 1e-9 else on), **kw: out
+        pose = (v * t, 0.0, 0.0)
+        agent.step(Observation(image=None, t_s=t,
+                               odometry=OdometryReading(t=t, pose_odom=pose, speed_mps=v, yaw_rate_radps=0.0)))
+        if abs(t - (t_jump - dt)) < 1e-9 or k == int(round((t_jump + 0.5) / dt)) - 1:
+            heads.append(agent._trail.trail_ego(pose)[0])
+    return heads
+
+
+def test_the_trail_gate_leaves_a_sideways_jump_out_and_follows_one_that_lasts(tiny_config):
+    """A lead read 3 m aside for 0.6 s (a car cannot jump sideways) pulls the trail's head aside without
+    the gate and is left out with it; read there for longer than trail_gate_reset_s it is taken for the
+    lead, and the trail starts again from it (and the way back is a jump in its turn)."""
+    free = _agent(tiny_config, trail_blend=1.0, trail_mask_bearing_deg=10.0)
+    assert _trail_head_after_a_jump(free, 0.6)[0][1] > 2.0
+    gated = _agent(tiny_config, trail_blend=1.0, trail_mask_bearing_deg=10.0, trail_gate_m=1.5)
+    during, after = _trail_head_after_a_jump(gated, 0.6)
+    assert abs(during[1]) < 0.3 and abs(after[1]) < 0.3
+    assert gated.interventions["trail_gate"] == 12
+    gated = _agent(tiny_config, trail_blend=1.0, trail_mask_bearing_deg=10.0, trail_gate_m=1.5,
+                   trail_gate_reset_s=1.0)
+    during, after = _trail_head_after_a_jump(gated, 1.5)
+    # 1 s of it left out, then the trail restarts there; the 0.5 s back on y = 0 is the next jump
+    assert during[1] > 2.5 and after[1] > 2.5 and gated.interventions["trail_gate"] == 20 + 10
+
+
 def test_a_geometric_range_far_off_the_axis_is_left_out_when_asked(tiny_config):
     gx_agent = _agent(tiny_config)
     az = gx_agent._azimuth

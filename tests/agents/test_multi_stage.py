@@ -63,6 +63,22 @@ def test_a_standing_lead_does_not_grow_the_trail():
     assert len(trail) <= 3
 
 
+def test_off_fit_measures_a_position_against_the_trails_line_extrapolated():
+    """A lead driving north at 4 m/s, seen from a car that stands at (10, 0) facing north (yaw 90 deg):
+    where the fit extrapolates it 0.5 s on is 0 m off the fit, 3 m to the car's left is 3 m off."""
+    trail = LeadTrail(PlannerConfig())
+    assert trail.off_fit_m(0.0, (0.0, 0.0, 0.0), (1.0, 0.0)) is None
+    car = (10.0, 0.0, math.pi / 2)
+    for k in range(10):
+        t = 0.05 * k
+        trail.add(t, car, (8.0 + 4.0 * t, 0.0))
+    t = 0.45 + 0.5
+    assert trail.off_fit_m(t, car, (8.0 + 4.0 * t, 0.0)) == pytest.approx(0.0, abs=1e-6)
+    assert trail.off_fit_m(t, car, (8.0 + 4.0 * t, 3.0)) == pytest.approx(3.0, abs=1e-6)
+    trail.reset()
+    assert trail.off_fit_m(t, car, (1.0, 0.0)) is None
+
+
 def test_train_planner_reduces_its_loss(tiny_dataset, tmp_path):
     out = tmp_path / "planner.pt"
     m = train_planner(tiny_dataset, out, steps=120, batch=64, draws=1, progress=False)

@@ -209,6 +209,13 @@ class SupervisorConfig:
     # the lead (in narrow, 20 cm beside its path, it pulled the bearing 4-10 degrees aside; the car hit it)
     trail_agree_deg: float = 0.0  # >0: where the network's bearing counts (the mix above), a position whose
     # mask bearing differs from it by more than this is left out of the trail. 0: all kept
+    trail_gate_m: float = 0.0  # >0: a position farther than this from where the trail's line fit puts the
+    # lead now is left out of the trail, until positions have been left out for trail_gate_reset_s without a
+    # break (then the trail starts again from the new one). A lead cannot jump sideways: out of a right turn
+    # in the rain, full13 (session 25) read the lead 3-4 m to the left of where it was for 0.6 s (the
+    # network's pose and the mask's blob both on something else); the trail took those positions in, the car
+    # steered left, then right to the limit, drove in circles and hit an obstacle. 0: all kept
+    trail_gate_reset_s: float = 1.0
 
 
 def supervisor_config(supervisor, checkpoint=None) -> "SupervisorConfig":
@@ -316,7 +323,7 @@ class E2EAgent:
         self._trail.reset()
         self.last_seen_t: float | None = None
         self.last_cmd = Command(0.0, 0.0)
-        self.interventions = {"ttc_or_gap": 0, "lead_lost": 0, "fault": 0}
+        self.interventions = {"ttc_or_gap": 0, "lead_lost": 0, "fault": 0, "trail_gate": 0}
         self.last_output: EngineOutput | None = None
         self.last_steer_path: np.ndarray | None = None  # (M, 2) ego frame, with trail_blend (pictures, traces)
         self.last_gap_m: float | None = None
@@ -330,6 +337,7 @@ class E2EAgent:
         self._lead_speeds_slow: list[tuple[float, float, float]] = []  # the same, for lead_slowing_mps2
         self._braking_since: float | None = None  # when the lead's speed line began to fall fast
         self._trail_stretch = 1.0  # gap_on_trail's stretch of the network's distance this step
+        self._trail_jumped_since: float | None = None  # trail_gate_m: since when positions are left out
         self._guard_t: float | None = None  # the last step that went through the supervisor's rules ...
         self._guard_dt: float | None = None  # ... and the time since the one before it (None: the first)
         self._gap_integral_ms = 0.0  # the time integral of the gap beyond d* (m s), for gap_integral_gain
@@ -411,7 +419,27 @@ class E2EAgent:
         if agree > 0.0 and w < 1.0 and abs(mask_bearing - own) > math.radians(agree):
             return
         lead_xy = on_bearing((x, y), (1.0 - w) * own + w * mask_bearing, self._camera_xy)
+        if self._trail_jump(obs.t_s, obs.odometry.pose_odom, lead_xy):
+            return
         self._trail.add(obs.t_s, obs.odometry.pose_odom, lead_xy)
+
+    def _trail_jump(self, t_s: float, odom_pose, lead_xy) -> bool:
+        """With ``trail_gate_m``: whether ``lead_xy`` (ego frame of ``odom_pose``) is farther than that from
+        where the trail's line fit puts the lead at ``t_s``, and positions have been left out for less
+        than ``trail_gate_reset_s``; after that long the trail is reset and the position starts it anew."""
+        gate = self.sup.trail_gate_m
+        off = self._trail.off_fit_m(t_s, odom_pose, lead_xy) if gate > 0.0 else None
+        if off is None or off <= gate:
+            self._trail_jumped_since = None
+            return False
+        if self._trail_jumped_since is None:
+            self._trail_jumped_since = t_s
+        if t_s - self._trail_jumped_since < self.sup.trail_gate_reset_s:
+            self.interventions["trail_gate"] += 1
+            return True
+        self._trail.reset()
+        self._trail_jumped_since = None
+        return False
 
     def _mask_bearing(self, out: EngineOutput, t_s: float) -> float | None:
         """The bearing (rad) of the largest blob of ``out``'s mask, None without one; computed once per

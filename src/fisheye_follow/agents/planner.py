@@ -121,6 +121,14 @@ def resample_trail(points: np.ndarray, spacing_m: float, n: int) -> tuple[np.nda
     return out, length
 
 
+def _ego_to_odom(odom_pose, xy_ego) -> tuple[float, float]:
+    """A point ``(x, y)`` in the ego frame of ``odom_pose`` ``(x, y, yaw)``, in the odometry frame."""
+    ox, oy, oth = (float(v) for v in odom_pose)
+    lx, ly = float(xy_ego[0]), float(xy_ego[1])
+    c, s = math.cos(oth), math.sin(oth)
+    return ox + c * lx - s * ly, oy + s * lx + c * ly
+
+
 class LeadTrail:
     """The lead's past positions, as perceived, in the odometry frame.
 
@@ -140,18 +148,16 @@ class LeadTrail:
         self._recent: deque[tuple[float, float, float]] = deque()  # (t, x, y) odometry frame
         self._kept: list[tuple[float, float]] = []  # smoothed (x, y), oldest first
         self._head: tuple[float, float] | None = None
+        self._fit: tuple[float, float, float, float, float] | None = None  # (t, x, y, vx, vy) of the last line fit
 
     def __len__(self) -> int:
         return len(self._kept)
 
     def add(self, t_s: float, odom_pose, lead_xy_ego) -> None:
         """One perceived lead position ``(x, y)`` in the ego frame of odometry pose ``odom_pose``."""
-        ox, oy, oth = (float(v) for v in odom_pose)
-        lx, ly = float(lead_xy_ego[0]), float(lead_xy_ego[1])
-        if not all(math.isfinite(v) for v in (t_s, ox, oy, oth, lx, ly)):
+        px, py = _ego_to_odom(odom_pose, lead_xy_ego)
+        if not all(math.isfinite(v) for v in (t_s, px, py)):
             return
-        c, s = math.cos(oth), math.sin(oth)
-        px, py = ox + c * lx - s * ly, oy + s * lx + c * ly
         rec = self._recent
         if rec and t_s <= rec[-1][0]:  # time went backwards (a reset the caller missed): start over
             rec.clear()
@@ -167,14 +173,25 @@ class LeadTrail:
             vy = float(dt @ (a[:, 2] - ym)) / var if var > 1e-9 else 0.0
             centre = (float(xm), float(ym))
             self._head = (centre[0] + vx * (t_s - tm), centre[1] + vy * (t_s - tm))
+            self._fit = (float(tm), centre[0], centre[1], vx, vy)
         else:
             centre = (sum(r[1] for r in rec) / len(rec), sum(r[2] for r in rec) / len(rec))
             self._head = (px, py)
+            self._fit = (t_s, px, py, 0.0, 0.0)
         kept = self._kept
         if not kept or math.hypot(centre[0] - kept[-1][0], centre[1] - kept[-1][1]) >= self.cfg.keep_step_m:
             kept.append(centre)
             if len(kept) > self.cfg.max_trail_points:
                 del kept[0]
+
+    def off_fit_m(self, t_s: float, odom_pose, lead_xy_ego) -> float | None:
+        """How far (m) a lead position ``(x, y)`` in the ego frame of ``odom_pose`` lies from where the last
+        line fit (the last position, before three) puts the lead at ``t_s``; None when nothing was added."""
+        if self._fit is None:
+            return None
+        tm, x, y, vx, vy = self._fit
+        px, py = _ego_to_odom(odom_pose, lead_xy_ego)
+        return math.hypot(px - (x + vx * (t_s - tm)), py - (y + vy * (t_s - tm)))
 
     def trail_ego(self, odom_pose) -> np.ndarray:
         """The polyline (head first, then the kept points newest first) in the ego frame of ``odom_pose``,
