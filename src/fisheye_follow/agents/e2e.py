@@ -37,7 +37,8 @@ stopped behind with ``lead_stop_margin_m`` to spare, as the expert does (braking
 A lateral aid, off by default and on in the shipped file's settings: with ``trail_blend`` the car
 steers on the path the lead drove as the agent saw it (the lead's positions kept in the odometry
 frame: the network's distance, on the network's bearing near the axis and the mask's off it), not
-on the plan's path, which runs parallel to the lead's path and cuts the turns.
+on the plan's path, which runs parallel to the lead's path and cuts the turns. With ``trail_gate_m``
+a position that jumps off the trail's recent line is left out of it (a lead cannot jump sideways).
 """
 
 from __future__ import annotations
@@ -212,9 +213,9 @@ class SupervisorConfig:
     trail_gate_m: float = 0.0  # >0: a position farther than this from where the trail's line fit puts the
     # lead now is left out of the trail, until positions have been left out for trail_gate_reset_s without a
     # break (then the trail starts again from the new one). A lead cannot jump sideways: out of a right turn
-    # in the rain, full13 (session 25) read the lead 3-4 m to the left of where it was for 0.6 s (the
-    # network's pose and the mask's blob both on something else); the trail took those positions in, the car
-    # steered left, then right to the limit, drove in circles and hit an obstacle. 0: all kept
+    # in the rain, full13 (session 25) read the lead 3-5 m to the left of where it was for 0.7 s (the mask
+    # split into two blobs, and the network's pose and the largest blob went to the other); the trail took
+    # those positions in, the car steered to the limit both ways, drove in circles and hit an obstacle. 0: off
     trail_gate_reset_s: float = 1.0
 
 
