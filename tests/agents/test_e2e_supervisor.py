@@ -827,14 +827,14 @@ def _trail_head_after_a_jump(agent, jump_s, v=4.0, dt=0.05):
     from fisheye_follow.sim.odometry import OdometryReading
 
     on, off = _lead_seen_at(agent, (10.0, 0.0)), _lead_seen_at(agent, (10.0, 3.0))
-    heads, t_jump = [], 2.0 + jump_s
-    for k in range(int(round((t_jump + 0.5) / dt))):
+    heads, last_off, n = [], int(round((2.0 + jump_s) / dt)) - 1, int(round((2.5 + jump_s) / dt))
+    for k in range(n):
         t = dt * k
-        agent.engine.step = lambda *a, out=(off if 2.0 <= t < t_jump - 1e-9 else on), **kw: out
+        agent.engine.step = lambda *a, out=(off if 2.0 <= t and k <= last_off else on), **kw: out
         pose = (v * t, 0.0, 0.0)
         agent.step(Observation(image=None, t_s=t,
                                odometry=OdometryReading(t=t, pose_odom=pose, speed_mps=v, yaw_rate_radps=0.0)))
-        if abs(t - (t_jump - dt)) < 1e-9 or k == int(round((t_jump + 0.5) / dt)) - 1:
+        if k in (last_off, n - 1):
             heads.append(agent._trail.trail_ego(pose)[0])
     return heads
 
