@@ -1,5 +1,5 @@
-# A DAgger round on the shipped network (session 24). The shipped file (runs/full10's weights, fp16)
-# drives (generate --policy-checkpoint src/fisheye_follow/model/data/follownet_cpu.pt), the expert
+# A DAgger round on the network shipped in sessions 16-25 (session 24). That file (runs/full10's
+# weights, fp16; weights/follownet_full10.pt) drives (generate --policy-checkpoint), the expert
 # labels every frame and takes over near trouble; data/ds_v14 holds only the new episodes: 60
 # random scenarios (ids 2000-2059, a tenth of them the test split) and 30 from 5 s before the lead's
 # stop at an intersection (ids 2200-2229). The older datasets are gone, so the recipe is full10's
@@ -11,7 +11,7 @@ model:
   sampler: dynamic
   planner_ego_motion: true
 train:
-  init_from: src/fisheye_follow/model/data/follownet_cpu.pt
+  init_from: weights/follownet_full10.pt
   freeze_bn_stats: true
   steps: 500
   warmup_steps: 50

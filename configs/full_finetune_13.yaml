@@ -1,9 +1,10 @@
 # A longer DAgger round on more aggregated data (started in session 24, finished and measured in
-# session 25: BENCHMARKS.md, "full13 measured, and a gate on the lead's trail"; not shipped). full12
-# (configs/full_finetune_12.yaml) held the shipped network's open-loop errors but its gap scattered
-# more from frame to frame, and the car jerked more. data/ds_v16 is data/ds_v15 (linked, 39,871
+# session 25: BENCHMARKS.md, "full13 measured, and a gate on the lead's trail"). full12
+# (configs/full_finetune_12.yaml) held full10's open-loop errors but its gap scattered more from
+# frame to frame, and the car jerked more. data/ds_v16 is data/ds_v15 (linked, 39,871
 # frames) plus 200 random scenarios the expert drove (ids 3000-3199, 30,000 frames, a tenth of them
-# the test split): 69,871 frames. full12's recipe, twice the steps, from the shipped network.
+# the test split): 69,871 frames. full12's recipe, twice the steps, from full10
+# (weights/follownet_full10.pt, the network shipped in sessions 16-25).
 model:
   image_size: [256, 160]
   feature_stride: 4
@@ -11,7 +12,7 @@ model:
   sampler: dynamic
   planner_ego_motion: true
 train:
-  init_from: src/fisheye_follow/model/data/follownet_cpu.pt
+  init_from: weights/follownet_full10.pt
   freeze_bn_stats: true
   steps: 1000
   warmup_steps: 50
