@@ -1,5 +1,6 @@
 # A longer DAgger round on more aggregated data (started in session 24, finished and measured in
-# session 25: BENCHMARKS.md, "full13 measured, and a gate on the lead's trail"). full12
+# session 25: BENCHMARKS.md, "full13 measured, and a gate on the lead's trail"; shipped in session
+# 26 with configs/supervisor/trail_gate.yaml, "full13 released"). full12
 # (configs/full_finetune_12.yaml) held full10's open-loop errors but its gap scattered more from
 # frame to frame, and the car jerked more. data/ds_v16 is data/ds_v15 (linked, 39,871
 # frames) plus 200 random scenarios the expert drove (ids 3000-3199, 30,000 frames, a tenth of them

@@ -1,14 +1,13 @@
-"""The checkpoint that ships inside the package: fp16 weights of ``runs/full10`` (session 14's DAgger
-round on the whole-network fine-tune ``configs/full_finetune_9.yaml``), released with the supervisor
-settings it is measured with (``configs/supervisor/standstill_hold.yaml`` since session 23; the same
-weights were released with ``whole_margin.yaml`` in session 22, ``gap_feedback.yaml`` in session 21,
-``trail_hold.yaml`` in session 20, ``trail_steer.yaml`` in session 19, ``gap_law.yaml`` in sessions
-17-18 and ``full10.yaml`` in session 16).
+"""The checkpoint that ships inside the package: fp16 weights of ``runs/full13`` (sessions 24-25's
+DAgger round on the network shipped before it, ``configs/full_finetune_13.yaml``), released in
+session 26 with the supervisor settings it is measured with (``configs/supervisor/trail_gate.yaml``:
+its gap calibration and the gate on the lead's trail over ``standstill_hold.yaml``).
 
-How it was made, from nothing: ``docs/reproduce.md``. The first shipped network (stage 1
-``configs/cpu.yaml`` and stage 2 ``configs/cpu_planner_aug.yaml`` on ``data/ds_v1``) is kept as
-``weights/follownet_cpu_v1.pt`` in the repository: the fine-tunes start from it.
-"""
+How it was made, from nothing: ``docs/reproduce.md``. The two networks shipped before it are kept in
+the repository: ``weights/follownet_cpu_v1.pt`` (sessions 5-15; stage 1 ``configs/cpu.yaml`` and
+stage 2 ``configs/cpu_planner_aug.yaml`` on ``data/ds_v1``), where the whole-network fine-tunes
+start, and ``weights/follownet_full10.pt`` (sessions 16-25, the fp16 weights of ``runs/full10``
+with ``standstill_hold.yaml``), where full13 starts."""
 
 from __future__ import annotations
 
