@@ -1,4 +1,4 @@
-# The settings the shipped network (runs/full10) is measured with since session 17, and recorded in
+# The settings the shipped network (runs/full10) was measured with in sessions 17-18, and recorded in
 # its file by `release --supervisor-config`: full10.yaml's three, and two longitudinal aids.
 # - full10.yaml: the gap estimate may grow 3 m/s; a geometric range below half of both the network's
 #   gap and the last gap used is left out; the geometric range is used only within 5 m.

@@ -1,6 +1,7 @@
-# The settings the shipped network (runs/full10) is measured with since session 23, and recorded in
-# its file by `release --supervisor-config`: whole_margin.yaml's (session 22), with the car held at
-# rest behind a standing lead and pulling away on the network's lead speed.
+# The settings runs/full10 (shipped in sessions 16-25, weights/follownet_full10.pt) was measured
+# with in sessions 23-25, and recorded in its file by `release --supervisor-config`:
+# whole_margin.yaml's (session 22), with the car held at rest behind a standing lead and pulling
+# away on the network's lead speed.
 # - whole_margin.yaml: the car steers on the lead's trail, keeps the gap by feedback and stops behind
 #   a lead whose pose holds still with the whole 4.5 m margin; that file's comments (and those it
 #   names) say why.

@@ -1,4 +1,4 @@
-# The settings the shipped network (runs/full10) is measured with since session 22, and recorded in
+# The settings the shipped network (runs/full10) was measured with in session 22, and recorded in
 # its file by `release --supervisor-config`: gap_feedback.yaml's (session 21) and stops behind the
 # lead with the whole margin.
 # - gap_feedback.yaml: the car steers on the lead's trail and keeps the gap by feedback; that file's
