@@ -114,6 +114,21 @@ def test_the_shipped_supervisor_configs_load():
         assert supervisor_changes(load_supervisor_config(f)), f.name
 
 
+def test_the_shipped_files_carry_the_settings_their_configs_name():
+    """The README's numbers are measured with the settings each released file records: the shipped
+    file with ``trail_gate.yaml``, the one shipped before it with ``standstill_hold.yaml``. A config
+    edited without a new release (or a release without ``--supervisor-config``) fails here."""
+    from pathlib import Path
+
+    from fisheye_follow.agents.e2e import checkpoint_supervisor, load_supervisor_config
+    from fisheye_follow.model.shipped import SHIPPED_CHECKPOINT
+
+    root = Path(__file__).parents[2]
+    for ckpt, config in ((SHIPPED_CHECKPOINT, "trail_gate.yaml"),
+                         (root / "weights" / "follownet_full10.pt", "standstill_hold.yaml")):
+        assert checkpoint_supervisor(ckpt) == load_supervisor_config(root / "configs" / "supervisor" / config), ckpt.name
+
+
 def test_a_released_checkpoint_carries_the_supervisor_it_was_measured_with(tmp_path, capsys):
     """``release --supervisor-config`` records the fields; agents built on the file run with them,
     ``--supervisor-config`` replaces single fields of them, ``--no-supervisor`` turns it off, and a
