@@ -2,7 +2,8 @@
 # lead_stop_margin_m 5.0 instead of 4.5. Over the whole suite on the shipped file (out/s26_m50, _x;
 # BENCHMARKS.md, "full13 released") it kept all 33 runs without a collision and reached the paper's
 # max e_long for braking from 5 m/s (1.97 m against 2.01; PBD 2.77 m against 2.73), at 0.05 m more
-# max e_long on the route (2.58 m) and more jerks in narrow (27.8/km against 20.8) and the U-turn.
+# max e_long on the route (2.58 m) and more jerks in narrow (27.8/km against 20.8) and the U-turn;
+# the dusk route kept in seeds 0-2 (out/s26_m50_dusk).
 gap_growth_mps: 3.0
 geometric_agree_fraction: 0.5
 geometric_max_m: 5.0
