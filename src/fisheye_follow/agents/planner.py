@@ -147,7 +147,6 @@ class LeadTrail:
     def reset(self) -> None:
         self._recent: deque[tuple[float, float, float]] = deque()  # (t, x, y) odometry frame
         self._kept: list[tuple[float, float]] = []  # smoothed (x, y), oldest first
-        self._head: tuple[float, float] | None = None
         self._fit: tuple[float, float, float, float, float] | None = None  # (t, x, y, vx, vy) of the last line fit
 
     def __len__(self) -> int:
@@ -172,11 +171,9 @@ class LeadTrail:
             vx = float(dt @ (a[:, 1] - xm)) / var if var > 1e-9 else 0.0
             vy = float(dt @ (a[:, 2] - ym)) / var if var > 1e-9 else 0.0
             centre = (float(xm), float(ym))
-            self._head = (centre[0] + vx * (t_s - tm), centre[1] + vy * (t_s - tm))
             self._fit = (float(tm), centre[0], centre[1], vx, vy)
         else:
             centre = (sum(r[1] for r in rec) / len(rec), sum(r[2] for r in rec) / len(rec))
-            self._head = (px, py)
             self._fit = (t_s, px, py, 0.0, 0.0)
         kept = self._kept
         if not kept or math.hypot(centre[0] - kept[-1][0], centre[1] - kept[-1][1]) >= self.cfg.keep_step_m:
@@ -184,21 +181,27 @@ class LeadTrail:
             if len(kept) > self.cfg.max_trail_points:
                 del kept[0]
 
+    def _fit_xy(self, t_s: float) -> tuple[float, float]:
+        """Where the last line fit (with fewer than three positions: the last position) puts the lead at
+        ``t_s``, odometry frame; the trail's head is it at the last position's time."""
+        tm, x, y, vx, vy = self._fit
+        return x + vx * (t_s - tm), y + vy * (t_s - tm)
+
     def off_fit_m(self, t_s: float, odom_pose, lead_xy_ego) -> float | None:
         """How far (m) a lead position ``(x, y)`` in the ego frame of ``odom_pose`` lies from where the last
-        line fit (the last position, before three) puts the lead at ``t_s``; None when nothing was added."""
+        line fit puts the lead at ``t_s``; None when nothing was added."""
         if self._fit is None:
             return None
-        tm, x, y, vx, vy = self._fit
         px, py = _ego_to_odom(odom_pose, lead_xy_ego)
-        return math.hypot(px - (x + vx * (t_s - tm)), py - (y + vy * (t_s - tm)))
+        fx, fy = self._fit_xy(t_s)
+        return math.hypot(px - fx, py - fy)
 
     def trail_ego(self, odom_pose) -> np.ndarray:
         """The polyline (head first, then the kept points newest first) in the ego frame of ``odom_pose``,
         ``(M, 2)``; empty when nothing was added."""
-        if self._head is None:
+        if self._fit is None:
             return np.zeros((0, 2))
-        pts = np.asarray([self._head] + self._kept[::-1], np.float64)
+        pts = np.asarray([self._fit_xy(self._recent[-1][0])] + self._kept[::-1], np.float64)
         ox, oy, oth = (float(v) for v in odom_pose)
         c, s = math.cos(oth), math.sin(oth)
         dx, dy = pts[:, 0] - ox, pts[:, 1] - oy
