@@ -306,6 +306,7 @@ def _cmd_demo(args) -> int:
 
     from .model.shipped import shipped_checkpoint
 
+    _demo_backend(args)
     _set_threads(args)
     if args.agent == "expert":
         if args.backend != "torch":
@@ -315,6 +316,26 @@ def _cmd_demo(args) -> int:
         args.checkpoint = shipped_checkpoint()
     return run_demo(args.out, agent=args.agent, checkpoint=args.checkpoint, backend=args.backend,
                     onnx_dir=_onnx_dir(args, args.agent))
+
+
+def _demo_backend(args) -> None:
+    """Resolve the demo's ``--backend auto``: PyTorch for the expert (it has no network) and where
+    onnxruntime is not installed, else onnxruntime; onnxruntime on one intra-op thread unless
+    ``--threads`` is given. The whole demo took 9 min 39 s so on a 2-core AMD EPYC against 11 min 29 s on
+    PyTorch (one thread per core) and 13 min 59 s on onnxruntime with two threads, which contend with
+    the simulator's renderer and the video for the cores (BENCHMARKS.md, "A second CPU")."""
+    if args.backend == "auto":
+        if args.agent == "expert":
+            args.backend = "torch"
+        else:
+            try:
+                import onnxruntime  # noqa: F401
+                args.backend = "onnxruntime"
+            except ImportError:
+                print("demo: onnxruntime is not installed (pip install -e '.[export]'); the network runs on PyTorch")
+                args.backend = "torch"
+    if args.backend == "onnxruntime" and args.threads is None:
+        args.threads = 1
 
 
 def _cmd_export(args) -> int:
@@ -332,9 +353,14 @@ def _cmd_export(args) -> int:
     return 0
 
 
-def _add_backend_args(p) -> None:
-    p.add_argument("--backend", choices=["torch", "onnxruntime"], default="torch",
-                   help="run the network on PyTorch or on onnxruntime (the ONNX export)")
+def _add_backend_args(p, auto: bool = False) -> None:
+    if auto:
+        p.add_argument("--backend", choices=["auto", "torch", "onnxruntime"], default="auto",
+                       help="run the network on PyTorch or on onnxruntime (the ONNX export); auto: onnxruntime "
+                            "when it is installed, on one thread unless --threads says otherwise")
+    else:
+        p.add_argument("--backend", choices=["torch", "onnxruntime"], default="torch",
+                       help="run the network on PyTorch or on onnxruntime (the ONNX export)")
     p.add_argument("--onnx", type=Path, default=None,
                    help="export directory for --backend onnxruntime (exported there when empty; default: a "
                         "temporary one)")
@@ -507,7 +533,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, default=Path("out/demo"))
     p.add_argument("--agent", default="e2e", help="e2e (default) or any evaluate agent, e.g. expert")
     p.add_argument("--checkpoint", type=Path, default=None, help="default: the checkpoint shipped in the package")
-    _add_backend_args(p)
+    _add_backend_args(p, auto=True)
     p.set_defaults(func=_cmd_demo)
 
     p = sub.add_parser("export", help="export the network to ONNX and check it against PyTorch")

@@ -17,3 +17,34 @@ def test_demo_writes_the_report(tmp_path, capsys):
         assert cv2.imread(str(tmp_path / name)) is not None
     cap = cv2.VideoCapture(str(tmp_path / "u_turn.mp4"))
     assert int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) >= 19
+
+
+def _demo_args(*argv):
+    from fisheye_follow.cli import build_parser
+
+    return build_parser().parse_args(["demo", *argv])
+
+
+def test_the_demo_runs_the_network_on_onnxruntime_on_one_thread_where_it_is_installed(monkeypatch, capsys):
+    import sys
+
+    from fisheye_follow.cli import _demo_backend
+
+    args = _demo_args()
+    assert args.backend == "auto" and args.threads is None
+    _demo_backend(args)
+    assert (args.backend, args.threads) == ("onnxruntime", 1)
+    args = _demo_args("--threads", "2")  # a thread count given is kept
+    _demo_backend(args)
+    assert (args.backend, args.threads) == ("onnxruntime", 2)
+    args = _demo_args("--backend", "onnxruntime")
+    _demo_backend(args)
+    assert args.threads == 1
+    args = _demo_args("--agent", "expert")  # no network: PyTorch, threads left alone
+    _demo_backend(args)
+    assert (args.backend, args.threads) == ("torch", None)
+    monkeypatch.setitem(sys.modules, "onnxruntime", None)  # not installed: import fails
+    args = _demo_args()
+    _demo_backend(args)
+    assert (args.backend, args.threads) == ("torch", None)
+    assert "onnxruntime is not installed" in capsys.readouterr().out
