@@ -3,7 +3,9 @@
 # BENCHMARKS.md, "full13 released") it kept all 33 runs without a collision and reached the paper's
 # max e_long for braking from 5 m/s (1.97 m against 2.01; PBD 2.77 m against 2.73), at 0.05 m more
 # max e_long on the route (2.58 m) and more jerks in narrow (27.8/km against 20.8) and the U-turn;
-# the dusk route kept in seeds 0-2 (out/s26_m50_dusk).
+# the dusk route kept in seeds 0-2 (out/s26_m50_dusk). On a second CPU (an AMD EPYC, session 27) brake_5
+# gave 2.10 m and PBD 2.64 with it against 2.11 and 2.63 with trail_gate.yaml (BENCHMARKS.md, "A second
+# CPU"): the gain is within what a CPU moves, and it stays a candidate.
 gap_growth_mps: 3.0
 geometric_agree_fraction: 0.5
 geometric_max_m: 5.0
