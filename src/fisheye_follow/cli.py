@@ -319,13 +319,14 @@ def _cmd_demo(args) -> int:
 
 
 def _demo_backend(args) -> None:
-    """Resolve the demo's ``--backend auto``: PyTorch for the expert (it has no network) and where
-    onnxruntime is not installed, else onnxruntime; onnxruntime on one intra-op thread unless
-    ``--threads`` is given. The whole demo took 9 min 39 s so on a 2-core AMD EPYC against 11 min 29 s on
-    PyTorch (one thread per core) and 13 min 59 s on onnxruntime with two threads, which contend with
-    the simulator's renderer and the video for the cores (BENCHMARKS.md, "A second CPU")."""
+    """Resolve the demo's ``--backend auto``: PyTorch for an agent without a network (the expert, the
+    rule-based agent) and where onnxruntime is not installed, else onnxruntime; onnxruntime on one
+    intra-op thread unless ``--threads`` is given. The whole demo took 9 min 39 s that way on a 2-core
+    AMD EPYC, against 11 min 29 s on PyTorch (one thread per core) and 13 min 59 s on onnxruntime with two
+    threads, which contend with the simulator's renderer and the video for the cores (BENCHMARKS.md,
+    "A second CPU")."""
     if args.backend == "auto":
-        if args.agent == "expert":
+        if args.agent not in NETWORK_AGENTS:
             args.backend = "torch"
         else:
             try:

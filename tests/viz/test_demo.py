@@ -40,9 +40,13 @@ def test_the_demo_runs_the_network_on_onnxruntime_on_one_thread_where_it_is_inst
     args = _demo_args("--backend", "onnxruntime")
     _demo_backend(args)
     assert args.threads == 1
-    args = _demo_args("--agent", "expert")  # no network: PyTorch, threads left alone
+    for agent in ("expert", "rule-based"):  # no network: PyTorch, threads left alone
+        args = _demo_args("--agent", agent)
+        _demo_backend(args)
+        assert (args.backend, args.threads) == ("torch", None)
+    args = _demo_args("--agent", "multi-stage")
     _demo_backend(args)
-    assert (args.backend, args.threads) == ("torch", None)
+    assert args.backend == "onnxruntime"
     monkeypatch.setitem(sys.modules, "onnxruntime", None)  # not installed: import fails
     args = _demo_args()
     _demo_backend(args)
