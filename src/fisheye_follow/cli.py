@@ -355,13 +355,11 @@ def _cmd_export(args) -> int:
 
 
 def _add_backend_args(p, auto: bool = False) -> None:
-    if auto:
-        p.add_argument("--backend", choices=["auto", "torch", "onnxruntime"], default="auto",
-                       help="run the network on PyTorch or on onnxruntime (the ONNX export); auto: onnxruntime "
-                            "when it is installed, on one thread unless --threads says otherwise")
-    else:
-        p.add_argument("--backend", choices=["torch", "onnxruntime"], default="torch",
-                       help="run the network on PyTorch or on onnxruntime (the ONNX export)")
+    choices, backend_help = ["torch", "onnxruntime"], "run the network on PyTorch or on onnxruntime (the ONNX export)"
+    if auto:  # the demo's default, resolved by _demo_backend
+        choices = ["auto", *choices]
+        backend_help += "; auto: onnxruntime when it is installed, on one thread unless --threads says otherwise"
+    p.add_argument("--backend", choices=choices, default=choices[0], help=backend_help)
     p.add_argument("--onnx", type=Path, default=None,
                    help="export directory for --backend onnxruntime (exported there when empty; default: a "
                         "temporary one)")
