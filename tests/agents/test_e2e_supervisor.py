@@ -744,6 +744,50 @@ def test_a_car_at_a_crawl_behind_a_standing_lead_stops_gently_and_stays(tiny_con
         assert agent._held == (k < 13), k  # held at 0.1 m/s, still at 1.5, no more at 2.5
 
 
+def test_pulling_away_the_gap_law_alone_drives_and_feeds_the_lead_s_rising_speed_forward(tiny_config):
+    from fisheye_follow.control.longitudinal import gap_policy_accel
+
+    pull = dict(policy_blend=0.75, pull_away_below_mps=2.0)
+    plan = -1.7  # the plan of a car standing behind the lead asks for braking
+
+    def law(lead_accel):
+        return gap_policy_accel(4.2, 0.0, 0.6, lead_accel)[0]
+
+    agent = _agent(tiny_config, **pull, pull_away_blend=1.0, pull_away_lead_accel=True)
+    agent._held = True
+    assert agent._blend_policy(plan, 4.2, 0.6, 0.0, 0.1, 1.0) == pytest.approx(law(1.0))
+    assert law(1.0) > law(0.0) + 0.5
+    assert agent._blend_policy(plan, 4.2, 0.6, 0.0, 0.1, -0.4) == pytest.approx(law(0.0))  # not negative
+    assert agent._blend_policy(plan, 4.2, 0.6, 0.0, 0.1, None) == pytest.approx(law(0.0))
+    # half way to pull_away_below_mps both aids are half gone: no step where the pull-away ends
+    half = gap_policy_accel(4.2, 1.0, 1.1, 0.5)[0]
+    assert agent._blend_policy(plan, 4.2, 0.6, 1.0, 0.1, 1.0) == pytest.approx(plan + 0.875 * (half - plan))
+    agent._held = False  # not pulling away after the hold: the usual share, no feed-forward
+    assert agent._blend_policy(plan, 4.2, 0.6, 0.0, 0.6, 1.0) == pytest.approx(plan + 0.75 * (law(0.0) - plan))
+    old = _agent(tiny_config, **pull)  # off: the usual share and no feed-forward after the hold too
+    old._held = True
+    assert old._blend_policy(plan, 4.2, 0.6, 0.0, 0.1, 1.0) == pytest.approx(plan + 0.75 * (law(0.0) - plan))
+
+
+def test_the_standstill_hold_lets_go_once_the_lead_s_speed_rises_on_its_line(tiny_config):
+    hold = dict(lead_standing_mps=0.5, standstill_hold_gap_m=5.0, standstill_hold_mps2=0.3,
+                lead_slowing_window_s=1.0, **_OTHER_RULES_QUIET)
+    # the network's speed of a standing lead scatters about 0.2 m/s for 1.5 s, then the lead starts
+    # at 1 m/s^2; its speed averaged over 0.5 s passes 0.5 m/s only about 0.55 s later
+    t = 0.05 * np.arange(50)
+    speed = np.where(t < 1.5, 0.2 + 0.1 * (-1) ** np.arange(50), 0.2 + 1.0 * (t - 1.5))
+    released = {}
+    for start in (0.0, 0.3):
+        agent = _agent(tiny_config, **hold, lead_start_mps2=start)
+        agent._ground_x = None
+        got = [agent._guard(Command(0.4, 0.0), _at_gap(4.0, s), v=0.0, t_s=tk).accel_mps2
+               for tk, s in zip(t, speed)]
+        assert all(a == pytest.approx(-0.3) for a, tk in zip(got, t) if tk < 1.5)  # standing: held
+        released[start] = next(tk for a, tk in zip(got, t) if tk >= 1.5 and a > 0.0)
+    assert released[0.3] < released[0.0] - 0.15
+    assert 1.5 < released[0.3] < 1.9, released
+
+
 def test_the_mask_bearing_is_the_mean_azimuth_of_the_largest_blob_and_on_bearing_keeps_the_distance(tiny_config):
     from fisheye_follow.agents.mask_range import blob_bearing, cell_azimuths, on_bearing
 

@@ -32,7 +32,10 @@ replaces a share of the plan's acceleration by the following policy's gap law on
 fast (``lead_brake_mps2``, for ``lead_brake_hold_s``) or reads standing (``lead_standing_mps``) is
 stopped behind with ``lead_stop_margin_m`` to spare, as the expert does (braking over at least
 ``lead_stop_room_share`` of the way, so that a gap read short does not stand the car; with
-``lead_steady_lateral_m``, only while the lead's lateral position scatters).
+``lead_steady_lateral_m``, only while the lead's lateral position scatters). A car held at rest behind a
+standing lead (``standstill_hold_gap_m``) pulls away on the gap law alone (``pull_away_blend``), with the
+rise of the network's lead speed fed forward (``pull_away_lead_accel``), once that rise or the lead's
+averaged speed says the lead has started (``lead_start_mps2``).
 
 A lateral aid, off by default and on in the shipped file's settings: with ``trail_blend`` the car
 steers on the path the lead drove as the agent saw it (the lead's positions kept in the odometry
@@ -129,6 +132,20 @@ class SupervisorConfig:
     # it rolled 1.35-1.8 s after the lead (accel_0_20 and the route's starts, session 22). Only after
     # the hold: the network's speed of a lead that has just stopped lags by 0.5 s, and the car rolling
     # into the stop pulled away on it at +0.8 to +1 m/s^2 (route seed 0). 0: off
+    pull_away_blend: float = 0.0  # >0: in the same pull-away (held, and below pull_away_below_mps) the policy
+    # blend replaces this share of the plan's acceleration instead of policy_blend's (1: the gap law alone),
+    # fading linearly back to policy_blend's share at pull_away_below_mps (the feed-forward below too: a
+    # step there from +3.0 to +2.2 m/s^2 was an uncomfortable jerk event, accel_0_20 seed 2).
+    # The plan of a car standing behind the lead asks for braking (-1.7 m/s^2 0.8 s after the lead started),
+    # and with a quarter of it the command stayed below 0.3 m/s^2 for 0.6 s after the hold let go: the car
+    # rolled 1.5 s after the lead (route seed 0, session 27). 0: policy_blend's share
+    pull_away_lead_accel: bool = False  # in the same pull-away the gap law feeds forward the lead's
+    # acceleration as the slope (at least 0) of the network's lead speed on a line over
+    # lead_slowing_window_s (the law's k_accel_ff of it), as the expert's law does with the true one
+    lead_start_mps2: float = 0.0  # >0: the standstill hold also lets go once that slope is above this
+    # (a lead that starts): on route seed 0's trace the 1-s slope of a standing lead's network speed stayed
+    # within 0.22 m/s^2 (202 steps, both stops) and passed 0.3 0.3-0.55 s after the lead started, while the
+    # averaged speed passed 0.5 m/s 0.70-0.75 s after it. 0: off
     estimate_window_s: float = 0.5  # the gap used and the network's lead speed averaged over this, for the
     # policy blend and the standing-lead test
     net_gap_scale: float = 1.0  # the network's gap is read as net_gap_offset_m + this * its straight gap:
@@ -584,9 +601,11 @@ class E2EAgent:
         recent = np.array([x[1:] for x in self._recent])
         gap_mean, lead_mean = (float(m) for m in recent[:, :2].mean(axis=0))
         steady = self.sup.lead_steady_lateral_m > 0 and float(recent[:, 2].std()) <= self.sup.lead_steady_lateral_m
-        plan = a = self._blend_policy(cmd.accel_mps2, gap_mean, lead_mean, v, net_gap_rate) + \
+        lead_a, slow_a = self._lead_speed_lines(lead_v, t_s)
+        starting = self.sup.lead_start_mps2 > 0 and slow_a is not None and slow_a > self.sup.lead_start_mps2
+        plan = a = self._blend_policy(cmd.accel_mps2, gap_mean, lead_mean, v, net_gap_rate, slow_a) + \
             self._gap_integral(gap_mean, v)
-        a = min(a, self._stop_behind(gap, lead_v, lead_mean, v, t_s, steady))
+        a = min(a, self._stop_behind(gap, lead_v, lead_mean, v, t_s, steady, lead_a, slow_a))
         room = max(gap - 0.5, 0.1)  # braking distance left, with half a metre to spare
         need = -closing * closing / (2 * room) if closing > 0 else -1.5
         if gap < self.sup.min_gap_m:  # this close, stop before the lead as if it stood (its speed reads
@@ -620,7 +639,7 @@ class E2EAgent:
         if v >= self.sup.pull_away_below_mps:
             self._held = False
         if (self.sup.standstill_hold_gap_m > 0 and v < STANDING_MPS and gap_mean < self.sup.standstill_hold_gap_m
-                and lead_mean < self.sup.lead_standing_mps):
+                and lead_mean < self.sup.lead_standing_mps and not starting):
             hold = -self.sup.standstill_hold_mps2  # (stops from 0.3 m/s within 0.15 m)
             a = hold if gap >= self.sup.min_gap_m else min(a, hold)
             self._held = True
@@ -631,22 +650,29 @@ class E2EAgent:
         return Command(accel_mps2=a, steer_rad=cmd.steer_rad)
 
     def _blend_policy(self, plan_mps2: float, gap_mean_m: float, lead_mean_mps: float, v: float,
-                      net_gap_rate: float | None) -> float:
+                      net_gap_rate: float | None, lead_rise_mps2: float | None = None) -> float:
         """The plan's acceleration with ``policy_blend`` of it replaced by the gap law's, on the gap used
         averaged over ``estimate_window_s`` and the lead's speed taken as the ego's plus the rate of the
         network's gap, mixed with ``blend_net_speed_share`` of the averaged network lead speed (that speed
         alone while the rate is not known yet; the faster of the two below ``pull_away_below_mps`` once the
-        standstill hold has held the car)."""
+        standstill hold has held the car; then also ``pull_away_blend`` and ``pull_away_lead_accel``, with
+        ``lead_rise_mps2`` the slope of the network's lead speed over ``lead_slowing_window_s``)."""
         if self.sup.policy_blend <= 0:
             return plan_mps2
         # the lead's speed as the ego's plus the rate of the network's gap: the network's own lead speed
         # lagged 2 s behind a lead that sped up out of a right-angle turn (3.8 m/s for 5.5)
         w = self.sup.blend_net_speed_share
         lead_speed = lead_mean_mps if net_gap_rate is None else (1.0 - w) * (v + net_gap_rate) + w * lead_mean_mps
+        share, lead_accel = self.sup.policy_blend, 0.0
         if self._held and v < self.sup.pull_away_below_mps:
             lead_speed = max(lead_speed, lead_mean_mps)
-        law, _ = gap_policy_accel(gap_mean_m, v, lead_speed, 0.0)
-        return plan_mps2 + self.sup.policy_blend * (law - plan_mps2)
+            fade = 1.0 - v / self.sup.pull_away_below_mps  # the pull-away's own aids: whole at rest, none at the end
+            if self.sup.pull_away_blend > 0:
+                share += fade * (self.sup.pull_away_blend - share)
+            if self.sup.pull_away_lead_accel and lead_rise_mps2 is not None:
+                lead_accel = fade * max(lead_rise_mps2, 0.0)
+        law, _ = gap_policy_accel(gap_mean_m, v, lead_speed, lead_accel)
+        return plan_mps2 + share * (law - plan_mps2)
 
     def _comfort(self, cmd: Command, v: float) -> Command:
         """The command just guarded, braking tapered into a stop (``stop_taper_per_s``) and its rise
@@ -675,22 +701,29 @@ class E2EAgent:
             self._gap_integral_ms = float(np.clip(self._gap_integral_ms + err * self._guard_dt, -bound, bound))
         return self.sup.gap_integral_gain * self._gap_integral_ms
 
+    def _lead_speed_lines(self, lead_v: float, t_s: float) -> tuple[float | None, float | None]:
+        """The slopes (m/s^2) of the network's lead speed ``lead_v`` on lines over ``lead_brake_window_s``
+        and ``lead_slowing_window_s``, each fitted only where it is used (every step of the hot path); None
+        where not, or while the window is not half full."""
+        lead_a = slow_a = None
+        if self.sup.lead_brake_mps2 > 0:
+            self._lead_speeds, lead_a = _windowed_rate(self._lead_speeds, t_s, lead_v, self.sup.lead_brake_window_s)
+        if self.sup.lead_slowing_mps2 > 0 or self.sup.pull_away_lead_accel or self.sup.lead_start_mps2 > 0:
+            self._lead_speeds_slow, slow_a = _windowed_rate(self._lead_speeds_slow, t_s, lead_v,
+                                                            self.sup.lead_slowing_window_s)
+        return lead_a, slow_a
+
     def _stop_behind(self, gap: float, lead_v: float, lead_mean_mps: float, v: float, t_s: float,
-                     steady: bool) -> float:
+                     steady: bool, lead_a: float | None, slow_a: float | None) -> float:
         """The deceleration that stops the car ``lead_stop_margin_m`` behind where a braking lead will
         stand (its network speed ``lead_v`` has fallen faster than ``lead_brake_mps2``, or on the longer
         line faster than ``lead_slowing_mps2``, for ``lead_brake_hold_s``, and keeps falling so) or behind
         a standing lead (its averaged speed below ``lead_standing_mps``); +inf when neither, or when it is
         gentler than 1 m/s^2.
         ``steady``: the lead's pose holds still, and the braking distance is not kept to
-        ``lead_stop_room_share`` of the way."""
-        lead_a = None
-        if self.sup.lead_brake_mps2 > 0:  # the line fit only where it is used (every step of the hot path)
-            self._lead_speeds, lead_a = _windowed_rate(self._lead_speeds, t_s, lead_v, self.sup.lead_brake_window_s)
+        ``lead_stop_room_share`` of the way. ``lead_a``, ``slow_a``: from :meth:`_lead_speed_lines`."""
         falling = lead_a is not None and lead_a < -self.sup.lead_brake_mps2
         if self.sup.lead_slowing_mps2 > 0:
-            self._lead_speeds_slow, slow_a = _windowed_rate(self._lead_speeds_slow, t_s, lead_v,
-                                                            self.sup.lead_slowing_window_s)
             if not falling and slow_a is not None and slow_a < -self.sup.lead_slowing_mps2:
                 falling, lead_a = True, slow_a
         if not falling:
