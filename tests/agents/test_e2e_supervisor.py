@@ -748,7 +748,7 @@ def test_pulling_away_the_gap_law_alone_drives_and_feeds_the_lead_s_rising_speed
     from fisheye_follow.control.longitudinal import gap_policy_accel
 
     pull = dict(policy_blend=0.75, pull_away_below_mps=2.0)
-    plan = -1.7  # the plan of a car standing behind the lead asks for braking
+    plan = -1.7  # a plan that asks for braking behind a lead that starts
 
     def law(lead_accel):
         return gap_policy_accel(4.2, 0.0, 0.6, lead_accel)[0]

@@ -136,9 +136,9 @@ class SupervisorConfig:
     # blend replaces this share of the plan's acceleration instead of policy_blend's (1: the gap law alone),
     # fading linearly back to policy_blend's share at pull_away_below_mps (the feed-forward below too: a
     # step there from +3.0 to +2.2 m/s^2 was an uncomfortable jerk event, accel_0_20 seed 2).
-    # The plan of a car standing behind the lead asks for braking (-1.7 m/s^2 0.8 s after the lead started),
-    # and with a quarter of it the command stayed below 0.3 m/s^2 for 0.6 s after the hold let go: the car
-    # rolled 1.5 s after the lead (route seed 0, session 27). 0: policy_blend's share
+    # After the hold let go the command stayed 0.55-0.7 m/s^2 below the gap law's (+0.54 to +1.08) for
+    # 0.5 s: the plan's quarter of it and the gap integral's term added -0.4 m/s^2, and the car rolled
+    # 1.5 s after the lead (route seed 0, session 27's trace). 0: policy_blend's share
     pull_away_lead_accel: bool = False  # in the same pull-away the gap law feeds forward the lead's
     # acceleration as the slope (at least 0) of the network's lead speed on a line over
     # lead_slowing_window_s (the law's k_accel_ff of it), as the expert's law does with the true one
