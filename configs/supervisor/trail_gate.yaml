@@ -1,6 +1,7 @@
-# The settings the shipped network (runs/full13, configs/full_finetune_13.yaml) is measured with since
-# session 26, and recorded in its file by `release --supervisor-config`: full13_calibrated.yaml's
-# settings (full10's standstill_hold.yaml with full13's gap calibrated) and the trail gate.
+# The settings the shipped network (runs/full13, configs/full_finetune_13.yaml) was measured with in
+# sessions 26-27, and recorded in its file by `release --supervisor-config`: full13_calibrated.yaml's
+# settings (full10's standstill_hold.yaml with full13's gap calibrated) and the trail gate. Session 28
+# released the file again with pull_away.yaml (these settings and the pull-away aids).
 # - trail_gate_m 1.5: a lead position 1.5 m or more from where the trail's line fit puts the lead now is
 #   left out of the trail (for up to trail_gate_reset_s, 1 s; then the trail starts again from it). With
 #   full13_calibrated.yaml, out of a right turn on route_rain seed 0 (81 s) the network's pose and the
