@@ -132,15 +132,16 @@ class SupervisorConfig:
     # it rolled 1.35-1.8 s after the lead (accel_0_20 and the route's starts, session 22). Only after
     # the hold: the network's speed of a lead that has just stopped lags by 0.5 s, and the car rolling
     # into the stop pulled away on it at +0.8 to +1 m/s^2 (route seed 0). 0: off
-    pull_away_blend: float = 0.0  # >0: in the same pull-away (held, and below pull_away_below_mps) the policy
-    # blend replaces this share of the plan's acceleration instead of policy_blend's (1: the gap law alone),
-    # fading linearly back to policy_blend's share at pull_away_below_mps (the feed-forward below too: a
-    # step there from +3.0 to +2.2 m/s^2 was an uncomfortable jerk event, accel_0_20 seed 2).
+    pull_away_blend: float = 0.0  # >0 (with policy_blend on): in the same pull-away (held, and below
+    # pull_away_below_mps) the policy blend replaces this share of the plan's acceleration instead of
+    # policy_blend's (1: the gap law alone), fading linearly back to policy_blend's share at
+    # pull_away_below_mps (the feed-forward below too: a step there from +3.0 to +2.2 m/s^2 was an
+    # uncomfortable jerk event, accel_0_20 seed 2).
     # After the hold let go the command stayed 0.55-0.7 m/s^2 below the gap law's (+0.54 to +1.08) for
     # 0.5 s: the plan's quarter of it and the gap integral's term added -0.4 m/s^2, and the car rolled
     # 1.5 s after the lead (route seed 0, session 27's trace). 0: policy_blend's share
-    pull_away_lead_accel: bool = False  # in the same pull-away the gap law feeds forward the lead's
-    # acceleration as the slope (at least 0) of the network's lead speed on a line over
+    pull_away_lead_accel: bool = False  # (with policy_blend on) in the same pull-away the gap law feeds the lead's
+    # acceleration forward as the slope (at least 0) of the network's lead speed on a line over
     # lead_slowing_window_s (the law's k_accel_ff of it), as the expert's law does with the true one
     lead_start_mps2: float = 0.0  # >0: the standstill hold also lets go once that slope is above this
     # (a lead that starts): on route seed 0's trace the 1-s slope of a standing lead's network speed stayed
