@@ -329,11 +329,14 @@ def _demo_backend(args) -> None:
         if args.agent not in NETWORK_AGENTS:
             args.backend = "torch"
         else:
+            from .runtime.export import _require_onnx
+
             try:
-                import onnxruntime  # noqa: F401
+                _require_onnx()  # onnxruntime, and onnx for the export the backend starts with
                 args.backend = "onnxruntime"
-            except ImportError:
-                print("demo: onnxruntime is not installed (pip install -e '.[export]'); the network runs on PyTorch")
+            except FisheyeFollowError:
+                print("demo: onnx/onnxruntime is not installed (pip install -e '.[export]'); the network runs on "
+                      "PyTorch")
                 args.backend = "torch"
     if args.backend == "onnxruntime" and args.threads is None:
         args.threads = 1
