@@ -498,6 +498,47 @@ def test_a_lead_speed_fall_must_last_the_hold_before_the_car_stops_behind_it(tin
     assert all(a == 0.0 for a in accels(hold, dip))
 
 
+def test_a_lead_that_brakes_harder_than_the_hard_limit_is_stopped_behind_without_the_hold(tiny_config):
+    gap, v, hold = 6.0, 5.0, 0.15
+    cruise = Command(accel_mps2=0.0, steer_rad=0.0)
+
+    def first_brake(decel, hard_mps2):
+        agent = _agent(tiny_config, lead_brake_mps2=1.5, lead_brake_hold_s=hold, lead_hard_brake_mps2=hard_mps2)
+        agent._ground_x = None
+        speeds = [v] * 20 + [max(v - decel * 0.05 * k, 0.0) for k in range(1, 30)]
+        accels = [agent._guard(cruise, _at_gap(gap, s), v=v, t_s=0.05 * k).accel_mps2 for k, s in enumerate(speeds)]
+        return next(k for k, a in enumerate(accels) if a < -1.0)
+
+    # at 5 m/s^2 the line passes -3 a step or two after -1.5: the brake comes before the hold is over
+    assert first_brake(5.0, 3.0) < first_brake(5.0, 0.0)
+    assert first_brake(5.0, 0.0) - first_brake(5.0, 3.0) < round(hold / 0.05)
+    # at 2.5 m/s^2 the line never falls below -3: the hold as before
+    assert first_brake(2.5, 3.0) == first_brake(2.5, 0.0)
+
+
+def test_while_the_velocity_head_warms_up_the_lead_is_taken_as_fast_as_the_car(tiny_config):
+    from dataclasses import replace
+
+    gap, v = 6.0, 5.0
+    cruise = Command(accel_mps2=0.0, steer_rad=0.0)
+    for warmup in (True, False):
+        agent = _agent(tiny_config, speed_warmup=warmup)
+        agent._ground_x = None
+        k = agent.engine.k_velocity
+        # the first frames: the head compares frames 0..k-1 apart and reads the lead 5 m/s a share of it
+        first = [agent._guard(cruise, replace(_at_gap(gap, v * n / k), velocity_frames=n), v=v, t_s=0.05 * n)
+                 for n in range(k)]
+        if warmup:
+            assert all(c.accel_mps2 == 0.0 for c in first)
+        else:
+            assert first[0].accel_mps2 < -1.0  # read standing 6 m ahead at 5 m/s: a time-to-collision of 1.2 s
+    # once the pair spans the interval, a lead that reads standing is braked for
+    agent = _agent(tiny_config, speed_warmup=True)
+    agent._ground_x = None
+    k = agent.engine.k_velocity
+    assert agent._guard(cruise, replace(_at_gap(gap, 0.0), velocity_frames=k), v=v, t_s=0.0).accel_mps2 < -1.0
+
+
 def test_a_lead_that_slows_gently_for_long_is_stopped_behind_on_the_longer_line(tiny_config):
     gap, v, decel = 6.0, 5.0, 1.2  # the route's stops: gentler than lead_brake_mps2 over its short line
     cruise = Command(accel_mps2=0.0, steer_rad=0.0)
@@ -625,6 +666,26 @@ def test_braking_into_a_stop_is_tapered_where_the_gap_leaves_room_for_it(tiny_co
     assert comfort(0.0, 3.0) == hard  # at rest: the brake holds as asked
 
 
+def test_the_jerk_bounded_taper_is_released_at_its_jerk_down_to_the_floor_at_rest(tiny_config):
+    import math
+
+    agent = _agent(tiny_config, stop_taper_jerk_mps3=2.4, stop_taper_floor_mps2=0.3, stop_taper_room_m=1.0)
+    hard = Command(accel_mps2=-3.5, steer_rad=0.1)
+    agent.last_gap_m = 3.0
+    assert agent._comfort(hard, 1.0).accel_mps2 == pytest.approx(-math.sqrt(0.09 + 4.8))
+    assert agent._comfort(hard, 0.06).accel_mps2 == pytest.approx(-math.sqrt(0.09 + 0.288))
+    # braking on it from 1 m/s: its release never exceeds the jerk, and it stops where _stop_taper says
+    braking, to_rest = agent._stop_taper(1.0)
+    v, x, dt, a_before = 1.0, 0.0, 1e-4, None
+    while v > 0:
+        a = agent._stop_taper(v)[0]
+        assert a_before is None or (a_before - a) / dt <= 2.4 + 1e-3
+        x, v, a_before = x + v * dt, v - a * dt, a
+    assert a_before == pytest.approx(0.3, abs=0.01) and x == pytest.approx(to_rest, rel=1e-3)
+    agent.last_gap_m = 1.0 + to_rest - 0.01  # too little room for it: as asked
+    assert agent._comfort(hard, 1.0) == hard
+
+
 def test_pulling_away_the_command_rises_at_most_the_limit_from_zero(tiny_config):
     agent = _agent(tiny_config, start_rise_mps3=2.5, start_rise_below_mps=2.0)
     agent._guard_dt, agent.last_cmd = 0.05, Command(accel_mps2=-1.0, steer_rad=0.0)
@@ -635,6 +696,32 @@ def test_pulling_away_the_command_rises_at_most_the_limit_from_zero(tiny_config)
     assert agent._comfort(Command(-2.0, 0.0), 0.0).accel_mps2 == -2.0  # braking harder: never held back
     agent._guard_dt = None  # the first step
     assert agent._comfort(go, 0.0) == go
+
+
+def test_a_moving_car_s_command_changes_at_most_the_comfort_jerk_unless_braking_is_urgent(tiny_config):
+    agent = _agent(tiny_config, comfort_jerk_mps3=2.4)
+    agent._guard_dt, agent.last_cmd = 0.05, Command(accel_mps2=-1.0, steer_rad=0.0)
+    brake, go = Command(accel_mps2=-3.0, steer_rad=0.1), Command(accel_mps2=1.0, steer_rad=0.1)
+    assert agent._comfort(brake, 5.0) == Command(accel_mps2=pytest.approx(-1.12), steer_rad=0.1)
+    assert agent._comfort(go, 5.0).accel_mps2 == pytest.approx(-0.88)
+    assert agent._comfort(Command(-1.05, 0.1), 5.0).accel_mps2 == -1.05  # within the step: as asked
+    agent._urgent = True  # the gap, the time-to-collision or a hard-braking lead: braked at once ...
+    assert agent._comfort(brake, 5.0) == brake
+    assert agent._comfort(go, 5.0).accel_mps2 == pytest.approx(-0.88)  # ... but released as slowly
+    agent._urgent = False
+    assert agent._comfort(brake, 0.0) == brake  # at rest the command moves nothing
+    agent._guard_dt = None  # the first step
+    assert agent._comfort(brake, 5.0) == brake
+    # through the rules: a lead 1.5 m ahead (below min_gap_m) is braked for at once, one 3 m ahead (below
+    # the headway floor, a time-to-collision of 3 s) on the limit
+    for gap_m, urgent in ((1.5, True), (3.0, False)):
+        agent = _agent(tiny_config, comfort_jerk_mps3=2.4)
+        agent._ground_x = None
+        agent.last_cmd = Command(0.0, 0.0)
+        agent._guard(Command(0.0, 0.0), _at_gap(gap_m + 0.05, 4.0), v=5.0, t_s=0.0)
+        a = agent._comfort(agent._guard(Command(0.0, 0.0), _at_gap(gap_m, 4.0), v=5.0, t_s=0.05), 5.0).accel_mps2
+        assert agent._urgent is urgent
+        assert (a < -1.0) if urgent else (a == pytest.approx(-0.12))
 
 
 def test_the_gap_integral_adds_the_gain_times_the_integrated_gap_error_within_its_bound(tiny_config):
@@ -767,6 +854,28 @@ def test_pulling_away_the_gap_law_alone_drives_and_feeds_the_lead_s_rising_speed
     old = _agent(tiny_config, **pull)  # off: the usual share and no feed-forward after the hold too
     old._held = True
     assert old._blend_policy(plan, 4.2, 0.6, 0.0, 0.1, 1.0) == pytest.approx(plan + 0.75 * (law(0.0) - plan))
+
+
+def test_a_lead_speed_rising_faster_than_the_limit_is_fed_forward_at_any_speed(tiny_config):
+    from fisheye_follow.control.longitudinal import gap_policy_accel
+
+    plan, gap, v, rate = 0.2, 7.0, 4.0, 0.5  # the lead 0.5 m/s faster than the car (the network gap's rate)
+
+    def blended(lead_accel):
+        return plan + 0.75 * (gap_policy_accel(gap, v, v + rate, lead_accel)[0] - plan)
+
+    agent = _agent(tiny_config, policy_blend=0.75, lead_rise_ff_mps2=0.7)
+    assert agent._blend_policy(plan, gap, v + rate, v, rate, 1.5) == pytest.approx(blended(1.5))
+    assert blended(1.5) > blended(0.0) + 0.8
+    assert agent._blend_policy(plan, gap, v + rate, v, rate, 0.6) == pytest.approx(blended(0.0))  # within the scatter
+    assert agent._blend_policy(plan, gap, v + rate, v, rate, None) == pytest.approx(blended(0.0))
+    off = _agent(tiny_config, policy_blend=0.75)
+    assert off._blend_policy(plan, gap, v + rate, v, rate, 1.5) == pytest.approx(blended(0.0))
+    # the lines are fitted for it: the slope reaches the blend with no other field asking for them
+    agent._guard(Command(0.0, 0.0), _at_gap(gap, 4.0), v=v, t_s=0.0)
+    for k in range(1, 12):
+        agent._guard(Command(0.0, 0.0), _at_gap(gap, 4.0 + 1.5 * 0.05 * k), v=v, t_s=0.05 * k)
+    assert agent._lead_speed_lines(4.0 + 1.5 * 0.6, 0.6)[1] == pytest.approx(1.5)
 
 
 def test_the_standstill_hold_lets_go_once_the_lead_s_speed_rises_on_its_line(tiny_config):

@@ -57,6 +57,13 @@ def test_streaming_equals_the_batch_model(net):
     np.testing.assert_allclose(out.lead_pose, ref["poses"][0, -1].numpy(), atol=1e-4)
 
 
+def test_the_velocity_pair_spans_the_frames_seen_until_the_whole_interval(net):
+    eng = StreamingEngine(net)
+    spans = [eng.step(img, t, pose).velocity_frames for img, t, pose in frames(eng.k_velocity + 5)]
+    assert eng.k_velocity >= 2
+    assert spans == list(range(eng.k_velocity)) + [eng.k_velocity] * 5
+
+
 def test_memory_is_bounded_over_a_long_drive(net):
     eng = StreamingEngine(net)
     sizes = []

@@ -51,7 +51,7 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
-from ..control.longitudinal import gap_policy_accel
+from ..control.longitudinal import gap_policy_accel, jerk_limited
 from ..control.pure_pursuit import arc_length_to_end, points_along_path
 from ..control.waypoint_follower import WaypointFollower
 from ..protocol import ACTUATOR_LIMITS, EGO_CAR, FOLLOWING_POLICY, STANDING_MPS, straight_gap_m
@@ -143,10 +143,21 @@ class SupervisorConfig:
     pull_away_lead_accel: bool = False  # (with policy_blend on) in the same pull-away the gap law feeds the lead's
     # acceleration forward as the slope (at least 0) of the network's lead speed on a line over
     # lead_slowing_window_s (the law's k_accel_ff of it), as the expert's law does with the true one
+    lead_rise_ff_mps2: float = 0.0  # >0 (with policy_blend on): at any speed, a network lead speed rising on
+    # its lead_slowing_window_s line faster than this is fed forward to the gap law as the lead's acceleration
+    # (the law's k_accel_ff of it). Behind a lead that sped up from 10 to 20 km/h at 2.5 m/s^2 the command
+    # was +1.1 m/s^2 a second after the lead's start and the gap grew 2.3 m beyond d* (accel_10_20 seed 1,
+    # session 29); in cruise the line's slope scatters by 0.23 m/s^2 and passed 0.7 in 61 of 5,217 steps
+    # (route seed 0). 0: off
     lead_start_mps2: float = 0.0  # >0: the standstill hold also lets go once that slope is above this
     # (a lead that starts): on route seed 0's trace the 1-s slope of a standing lead's network speed stayed
     # within 0.22 m/s^2 (202 steps, both stops) and passed 0.3 0.3-0.55 s after the lead started, while the
     # averaged speed passed 0.5 m/s 0.70-0.75 s after it. 0: off
+    speed_warmup: bool = False  # the network's lead speed is taken as the ego's while the velocity head has
+    # compared frames fewer than its interval apart (the first 0.5 s of a run: it reads the speed that share
+    # of the truth, 0.4-0.6 m/s for a lead at 4-5 m/s at the first frame), and the time-to-collision rule
+    # braked at -7 m/s^2 and the gap law at -2.5 m/s^2 behind a lead that kept its speed: two uncomfortable
+    # jerk events at the start of every run, and on the route a gap 2.1 m beyond d* at 2 s (seed 0). False: off
     estimate_window_s: float = 0.5  # the gap used and the network's lead speed averaged over this, for the
     # policy blend and the standing-lead test
     net_gap_scale: float = 1.0  # the network's gap is read as net_gap_offset_m + this * its straight gap:
@@ -165,10 +176,23 @@ class SupervisorConfig:
     # stop (route seed 0). 0: off
     stop_taper_floor_mps2: float = 0.3
     stop_taper_room_m: float = 1.0
+    stop_taper_jerk_mps3: float = 0.0  # >0: the taper (on even with stop_taper_per_s at 0) brakes at most
+    # sqrt(stop_taper_floor_mps2^2 + 2 * this * v), the braking that, released at this jerk, is down to
+    # the floor as the car comes to rest; the linear taper asks for a release faster than that below 0.6
+    # m/s (2 m/s^2 per m/s while braking at 1.5 m/s^2: 3 m/s^3), and behind comfort_jerk_mps3's limit the
+    # car came to rest on -0.9 and -1.8 m/s^2, an uncomfortable jerk event at each stop (route seed 0,
+    # session 29). 0: the linear taper
     start_rise_mps3: float = 0.0  # >0: below start_rise_below_mps the command rises at most this fast, from
     # 0 at rest (a standing car's brake is released at once): the car pulled away on a step from -1 to
     # +0.9 m/s^2, an uncomfortable jerk event at every start. 0: off
     start_rise_below_mps: float = 2.0
+    comfort_jerk_mps3: float = 0.0  # >0: a moving car's command changes at most this fast (m/s^3), both ways
+    # (control.longitudinal.jerk_limited, as the expert's command at its GapControllerGains.comfort_jerk_mps3),
+    # except that it brakes harder at once when the gap is below min_gap_m, the time-to-collision below
+    # min_ttc_s or the lead brakes harder than lead_hard_brake_mps2. Through the actuator's 0.15-s lag a
+    # step of the command by more than 0.4 m/s^2 is an uncomfortable jerk event: behind a lead slowing at
+    # 1.2 m/s^2 to a stop the rules and the gap law asked -1.7, -4.0, -3.0, -2.1 m/s^2 in four steps, and
+    # each of the route's two stops was 6-7 events (route seed 0, session 27's trace: 14 of its 23). 0: off
     gap_integral_gain: float = 0.0  # >0: m/s^2 added per metre-second of the averaged gap used beyond
     # d*(v): integral gap feedback, which the proportional blend lacks. The plan asks for a little
     # acceleration at a steady gap, and the blend balanced it 0.19 m inside d* (route seed 0, the lead
@@ -185,6 +209,11 @@ class SupervisorConfig:
     # without a break (0: at once). The network's speed of a lead cruising at 3.5 m/s scatters by 0.5 m/s
     # (4.44 to 3.46 m/s in 0.3 s), and the line fired for 1-3 steps at a time: brake pulses of -1.7 to
     # -2.9 m/s^2. A hold of 0.15 s took route seed 0 from 25 jerk events to 16
+    lead_hard_brake_mps2: float = 0.0  # >0: a fall of the lead_brake_window_s line faster than this counts at
+    # once, without lead_brake_hold_s. Behind a lead that braked from 5 m/s at 6 m/s^2 the line passed -2.5
+    # at 15.55 s, -3.4 at 15.60 and -4.3 at 15.65, and the hold put the brake at 15.70 s, 0.8 s after the
+    # lead's, where each 0.05 s costs the car 0.25 m of the gap it stops at (brake_5 seed 0, session 29);
+    # on route seed 0's trace the line of a lead slowing at 1.2 m/s^2 never fell below -3 (5,880 steps). 0: off
     lead_slowing_mps2: float = 0.0  # >0: a second, slower test of the same kind: a lead whose network speed
     # falls faster than this on a line over lead_slowing_window_s (for lead_brake_hold_s) is taken to keep
     # slowing so. A lead that slows gently to a stop (1.2 m/s^2 at the route's stops) hardly ever crossed
@@ -361,6 +390,8 @@ class E2EAgent:
         self._guard_dt: float | None = None  # ... and the time since the one before it (None: the first)
         self._gap_integral_ms = 0.0  # the time integral of the gap beyond d* (m s), for gap_integral_gain
         self._braked = False  # a rule braked the last guarded step
+        self._urgent = False  # the last guarded step's gap, time-to-collision or hard-braking lead: brake at once
+        self._hard_braking = False  # the lead's speed line fell faster than lead_hard_brake_mps2 (the last step)
         self._recent: list[tuple[float, float, float, float]] = []  # (t_s, gap used, lead speed, lateral
         # lead position) over estimate_window_s
         self._gaps: list[tuple[float, float]] = []  # (t_s, gap used) over the standstill memory
@@ -533,6 +564,13 @@ class E2EAgent:
         return (far > 0.0 and geo is not None and geo >= far and not self._whole(out)
                 and self._network_gap(out) >= far)
 
+    def _lead_speed(self, out: EngineOutput, v: float) -> float:
+        """The network's lead speed (m/s, at least 0); the ego's ``v`` while the velocity head warms up
+        (``speed_warmup``)."""
+        if self.sup.speed_warmup and out.velocity_frames < self.engine.k_velocity:
+            return v
+        return max(float(out.lead_speed_mps), 0.0)
+
     def _slow_down(self, v: float, decel_mps2: float | None = None) -> Command:
         a = -(decel_mps2 or self.sup.lost_decel_mps2) if v > 0.05 else -1.0
         self.last_cmd = Command(accel_mps2=a, steer_rad=self.last_cmd.steer_rad)
@@ -575,7 +613,7 @@ class E2EAgent:
         self._guard_t = t_s
         y = float(out.lead_pose[1])
         gap = self._network_gap(out)
-        lead_v = max(float(out.lead_speed_mps), 0.0)
+        lead_v = self._lead_speed(out, v)
         closing = v - lead_v
         # the network's lead speed lags a slowing lead by about a second; the rate of its own gap
         # estimate (a line over the window) does not
@@ -609,6 +647,7 @@ class E2EAgent:
         a = min(a, self._stop_behind(gap, lead_v, lead_mean, v, t_s, steady, lead_a, slow_a))
         room = max(gap - 0.5, 0.1)  # braking distance left, with half a metre to spare
         need = -closing * closing / (2 * room) if closing > 0 else -1.5
+        self._urgent = gap < self.sup.min_gap_m or ttc < self.sup.min_ttc_s or self._hard_braking
         if gap < self.sup.min_gap_m:  # this close, stop before the lead as if it stood (its speed reads
             # late, and nearer than about 2 m its base is under the bonnet: the range cannot shrink further)
             a = min(a, need, -v * v / (2 * room), -1.0)
@@ -657,7 +696,8 @@ class E2EAgent:
         network's gap, mixed with ``blend_net_speed_share`` of the averaged network lead speed (that speed
         alone while the rate is not known yet; the faster of the two below ``pull_away_below_mps`` once the
         standstill hold has held the car; then also ``pull_away_blend`` and ``pull_away_lead_accel``, with
-        ``lead_rise_mps2`` the slope of the network's lead speed over ``lead_slowing_window_s``)."""
+        ``lead_rise_mps2`` the slope of the network's lead speed over ``lead_slowing_window_s``, which
+        ``lead_rise_ff_mps2`` feeds forward at any speed)."""
         if self.sup.policy_blend <= 0:
             return plan_mps2
         # the lead's speed as the ego's plus the rate of the network's gap: the network's own lead speed
@@ -672,23 +712,42 @@ class E2EAgent:
                 share += fade * (self.sup.pull_away_blend - share)
             if self.sup.pull_away_lead_accel and lead_rise_mps2 is not None:
                 lead_accel = fade * max(lead_rise_mps2, 0.0)
+        rise_ff = self.sup.lead_rise_ff_mps2
+        if rise_ff > 0 and lead_rise_mps2 is not None and lead_rise_mps2 > rise_ff:
+            lead_accel = max(lead_accel, lead_rise_mps2)
         law, _ = gap_policy_accel(gap_mean_m, v, lead_speed, lead_accel)
         return plan_mps2 + share * (law - plan_mps2)
 
     def _comfort(self, cmd: Command, v: float) -> Command:
-        """The command just guarded, braking tapered into a stop (``stop_taper_per_s``) and its rise
-        limited when pulling away (``start_rise_mps3``)."""
+        """The command just guarded, braking tapered into a stop (:meth:`_stop_taper`), its rise limited when
+        pulling away (``start_rise_mps3``) and its change while moving (``comfort_jerk_mps3``)."""
         a = cmd.accel_mps2
-        k, floor = self.sup.stop_taper_per_s, self.sup.stop_taper_floor_mps2
-        if k > 0 and a < -(floor + k * v) and v > 0.05 and self.last_gap_m is not None:
-            to_rest_m = v / k - floor / (k * k) * math.log1p(k * v / floor)  # braking on the taper
-            if to_rest_m <= self.last_gap_m - self.sup.stop_taper_room_m:
-                a = -(floor + k * v)
+        taper = self._stop_taper(v)
+        if taper is not None and a < -taper[0] and v > 0.05 and self.last_gap_m is not None:
+            if taper[1] <= self.last_gap_m - self.sup.stop_taper_room_m:
+                a = -taper[0]
         rise = self.sup.start_rise_mps3
         if rise > 0 and v < self.sup.start_rise_below_mps and self._guard_dt is not None:
             before = self.last_cmd.accel_mps2 if v >= STANDING_MPS else max(self.last_cmd.accel_mps2, 0.0)
             a = min(a, before + rise * self._guard_dt)
+        jerk = self.sup.comfort_jerk_mps3
+        if jerk > 0 and v >= STANDING_MPS and self._guard_dt is not None:
+            before = self.last_cmd.accel_mps2
+            limited = jerk_limited(before, a, self._guard_dt, jerk)
+            a = min(a, limited) if self._urgent else limited  # urgent: braking harder at once
         return cmd if a == cmd.accel_mps2 else Command(accel_mps2=a, steer_rad=cmd.steer_rad)
+
+    def _stop_taper(self, v: float) -> tuple[float, float] | None:
+        """The stop taper's braking at ``v`` (m/s^2, positive) and the distance braking on it takes to rest
+        (m): linear (``stop_taper_per_s``) or jerk-bounded (``stop_taper_jerk_mps3``); None when off."""
+        k, jerk, f = self.sup.stop_taper_per_s, self.sup.stop_taper_jerk_mps3, self.sup.stop_taper_floor_mps2
+        if jerk > 0:  # dv/dt = -sqrt(u), u = f^2 + 2 J v: x = [2/3 u^1.5 - 2 f^2 u^0.5] / (4 J^2) from f^2 to u(v)
+            u = f * f + 2.0 * jerk * v
+            to_rest_m = (2.0 / 3.0 * (u ** 1.5 - f ** 3) - 2.0 * f * f * (math.sqrt(u) - f)) / (4.0 * jerk * jerk)
+            return math.sqrt(u), to_rest_m
+        if k > 0:
+            return f + k * v, v / k - f / (k * k) * math.log1p(k * v / f)
+        return None
 
     def _gap_integral(self, gap_mean_m: float, v: float) -> float:
         """The integral term of ``gap_integral_gain`` (m/s^2): the gain times the time integral of
@@ -709,7 +768,8 @@ class E2EAgent:
         lead_a = slow_a = None
         if self.sup.lead_brake_mps2 > 0:
             self._lead_speeds, lead_a = _windowed_rate(self._lead_speeds, t_s, lead_v, self.sup.lead_brake_window_s)
-        if self.sup.lead_slowing_mps2 > 0 or self.sup.pull_away_lead_accel or self.sup.lead_start_mps2 > 0:
+        if (self.sup.lead_slowing_mps2 > 0 or self.sup.pull_away_lead_accel or self.sup.lead_start_mps2 > 0
+                or self.sup.lead_rise_ff_mps2 > 0):
             self._lead_speeds_slow, slow_a = _windowed_rate(self._lead_speeds_slow, t_s, lead_v,
                                                             self.sup.lead_slowing_window_s)
         return lead_a, slow_a
@@ -724,6 +784,8 @@ class E2EAgent:
         ``steady``: the lead's pose holds still, and the braking distance is not kept to
         ``lead_stop_room_share`` of the way. ``lead_a``, ``slow_a``: from :meth:`_lead_speed_lines`."""
         falling = lead_a is not None and lead_a < -self.sup.lead_brake_mps2
+        hard = falling and self.sup.lead_hard_brake_mps2 > 0 and lead_a < -self.sup.lead_hard_brake_mps2
+        self._hard_braking = hard
         if self.sup.lead_slowing_mps2 > 0:
             if not falling and slow_a is not None and slow_a < -self.sup.lead_slowing_mps2:
                 falling, lead_a = True, slow_a
@@ -731,7 +793,7 @@ class E2EAgent:
             self._braking_since = None
         elif self._braking_since is None:
             self._braking_since = t_s
-        braking = falling and t_s - self._braking_since >= self.sup.lead_brake_hold_s - 1e-9
+        braking = falling and (hard or t_s - self._braking_since >= self.sup.lead_brake_hold_s - 1e-9)
         standing = lead_mean_mps < self.sup.lead_standing_mps
         if not (braking or standing) or v <= 0.1:
             return np.inf

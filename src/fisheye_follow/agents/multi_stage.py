@@ -50,7 +50,7 @@ class MultiStageAgent(E2EAgent):
             self.trail.add(obs.t_s, odo.pose_odom, out.lead_pose[:2])
         v = float(odo.speed_mps) if math.isfinite(odo.speed_mps) else 0.0
         w = float(odo.yaw_rate_radps) if math.isfinite(odo.yaw_rate_radps) else 0.0
-        feats = self.trail.features(odo.pose_odom, out.lead_pose, max(float(out.lead_speed_mps), 0.0), v, w)
+        feats = self.trail.features(odo.pose_odom, out.lead_pose, self._lead_speed(out, v), v, w)
         self.last_features = feats
         if not np.isfinite(feats).all():
             return None

@@ -47,6 +47,9 @@ class EngineOutput:
     keep: np.ndarray | None = None  # (Hf, Wf) bool, the binarised mask, for pictures
     bev: np.ndarray | None = None  # (NX, NY) channel-summed |BEV|, for pictures
     mask_logits: np.ndarray | None = None  # (Hf, Wf) float32, the mask head's logits (``keep`` binarises them)
+    velocity_frames: int = 0  # frames between the two the velocity head compared: the engine's
+    # ``k_velocity`` once that many have been seen, fewer at the start (0: the current frame with itself),
+    # where the head, trained on the whole interval, reads the lead's speed that fraction of the truth
 
 
 @dataclass
@@ -174,7 +177,7 @@ class StreamingEngine:
         self.lead_distance = float(np.hypot(pose[0], pose[1]))
         self._evict(ids, vel_id)
         return EngineOutput(wps, pose, speed, int(keep.sum()), ids, faults, keep,
-                            bev.abs().sum(0).cpu().numpy(), logits)
+                            bev.abs().sum(0).cpu().numpy(), logits, fid - vel_id)
 
     # ------------------------------------------------------------------ the cache
     def _store(self, fid: int, bev: torch.Tensor, odom) -> None:
