@@ -467,8 +467,10 @@ def test_a_lead_whose_speed_falls_fast_is_stopped_behind_with_the_margin(tiny_co
         stop = -v * v / (2 * (gap + lead_v * lead_v / (2 * decel) - margin))
         if on:
             assert stop < -1.0 and abs(cmd.accel_mps2 - stop) < 0.05  # the fitted rate is the 3 m/s^2
+            assert agent._urgent  # (comfort_jerk_mps3 lets it brake at once)
         else:
             assert cmd.accel_mps2 > stop + 1.0  # the TTC rules alone brake far less
+            assert not agent._urgent
     # a lead at a steady speed is not braked for
     agent = _agent(tiny_config, lead_brake_mps2=1.5)
     agent._ground_x = None
@@ -666,26 +668,6 @@ def test_braking_into_a_stop_is_tapered_where_the_gap_leaves_room_for_it(tiny_co
     assert comfort(0.0, 3.0) == hard  # at rest: the brake holds as asked
 
 
-def test_the_jerk_bounded_taper_is_released_at_its_jerk_down_to_the_floor_at_rest(tiny_config):
-    import math
-
-    agent = _agent(tiny_config, stop_taper_jerk_mps3=2.4, stop_taper_floor_mps2=0.3, stop_taper_room_m=1.0)
-    hard = Command(accel_mps2=-3.5, steer_rad=0.1)
-    agent.last_gap_m = 3.0
-    assert agent._comfort(hard, 1.0).accel_mps2 == pytest.approx(-math.sqrt(0.09 + 4.8))
-    assert agent._comfort(hard, 0.06).accel_mps2 == pytest.approx(-math.sqrt(0.09 + 0.288))
-    # braking on it from 1 m/s: its release never exceeds the jerk, and it stops where _stop_taper says
-    braking, to_rest = agent._stop_taper(1.0)
-    v, x, dt, a_before = 1.0, 0.0, 1e-4, None
-    while v > 0:
-        a = agent._stop_taper(v)[0]
-        assert a_before is None or (a_before - a) / dt <= 2.4 + 1e-3
-        x, v, a_before = x + v * dt, v - a * dt, a
-    assert a_before == pytest.approx(0.3, abs=0.01) and x == pytest.approx(to_rest, rel=1e-3)
-    agent.last_gap_m = 1.0 + to_rest - 0.01  # too little room for it: as asked
-    assert agent._comfort(hard, 1.0) == hard
-
-
 def test_pulling_away_the_command_rises_at_most_the_limit_from_zero(tiny_config):
     agent = _agent(tiny_config, start_rise_mps3=2.5, start_rise_below_mps=2.0)
     agent._guard_dt, agent.last_cmd = 0.05, Command(accel_mps2=-1.0, steer_rad=0.0)
@@ -705,10 +687,12 @@ def test_a_moving_car_s_command_changes_at_most_the_comfort_jerk_unless_braking_
     assert agent._comfort(brake, 5.0) == Command(accel_mps2=pytest.approx(-1.12), steer_rad=0.1)
     assert agent._comfort(go, 5.0).accel_mps2 == pytest.approx(-0.88)
     assert agent._comfort(Command(-1.05, 0.1), 5.0).accel_mps2 == -1.05  # within the step: as asked
-    agent._urgent = True  # the gap, the time-to-collision or a hard-braking lead: braked at once ...
+    agent._urgent = True  # the gap, the time-to-collision or a braking lead: braked at once ...
     assert agent._comfort(brake, 5.0) == brake
-    assert agent._comfort(go, 5.0).accel_mps2 == pytest.approx(-0.88)  # ... but released as slowly
+    assert agent._comfort(go, 5.0).accel_mps2 == pytest.approx(-0.88)  # ... a rise still limited ...
     agent._urgent = False
+    assert agent._comfort(go, 5.0) == go  # ... and the step after, as asked (a blip is not released slowly)
+    assert agent._comfort(brake, 5.0).accel_mps2 == pytest.approx(-1.12)  # then limited again
     assert agent._comfort(brake, 0.0) == brake  # at rest the command moves nothing
     agent._guard_dt = None  # the first step
     assert agent._comfort(brake, 5.0) == brake

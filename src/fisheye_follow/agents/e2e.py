@@ -35,7 +35,14 @@ stopped behind with ``lead_stop_margin_m`` to spare, as the expert does (braking
 ``lead_steady_lateral_m``, only while the lead's lateral position scatters). A car held at rest behind a
 standing lead (``standstill_hold_gap_m``) pulls away on the gap law alone (``pull_away_blend``), with the
 rise of the network's lead speed fed forward (``pull_away_lead_accel``), once that rise or the lead's
-averaged speed says the lead has started (``lead_start_mps2``).
+averaged speed says the lead has started (``lead_start_mps2``). With ``lead_rise_ff_mps2`` that rise is
+fed forward at any speed once it is clearly more than noise; with ``lead_hard_brake_mps2`` a lead whose
+speed falls hard is braked for without the hold; with ``speed_warmup`` the lead is taken as fast as the
+car until the velocity head compares frames its whole interval apart (the first half second).
+
+Comfort, off by default: with ``comfort_jerk_mps3`` the command of a moving car changes at most that fast
+(the expert's jerk limit), except that the gap, the time-to-collision or a braking lead brake it at once
+(and the step after, it is as asked).
 
 A lateral aid, off by default and on in the shipped file's settings: with ``trail_blend`` the car
 steers on the path the lead drove as the agent saw it (the lead's positions kept in the odometry
@@ -176,12 +183,6 @@ class SupervisorConfig:
     # stop (route seed 0). 0: off
     stop_taper_floor_mps2: float = 0.3
     stop_taper_room_m: float = 1.0
-    stop_taper_jerk_mps3: float = 0.0  # >0: the taper (on even with stop_taper_per_s at 0) brakes at most
-    # sqrt(stop_taper_floor_mps2^2 + 2 * this * v), the braking that, released at this jerk, is down to
-    # the floor as the car comes to rest; the linear taper asks for a release faster than that below 0.6
-    # m/s (2 m/s^2 per m/s while braking at 1.5 m/s^2: 3 m/s^3), and behind comfort_jerk_mps3's limit the
-    # car came to rest on -0.9 and -1.8 m/s^2, an uncomfortable jerk event at each stop (route seed 0,
-    # session 29). 0: the linear taper
     start_rise_mps3: float = 0.0  # >0: below start_rise_below_mps the command rises at most this fast, from
     # 0 at rest (a standing car's brake is released at once): the car pulled away on a step from -1 to
     # +0.9 m/s^2, an uncomfortable jerk event at every start. 0: off
@@ -189,7 +190,9 @@ class SupervisorConfig:
     comfort_jerk_mps3: float = 0.0  # >0: a moving car's command changes at most this fast (m/s^3), both ways
     # (control.longitudinal.jerk_limited, as the expert's command at its GapControllerGains.comfort_jerk_mps3),
     # except that it brakes harder at once when the gap is below min_gap_m, the time-to-collision below
-    # min_ttc_s or the lead brakes harder than lead_hard_brake_mps2. Through the actuator's 0.15-s lag a
+    # min_ttc_s or the lead brakes on the lead_brake_mps2 line, and is as asked the step after: released
+    # at the limit, a two-step brake on a misread lead speed slowed the car from 3.8 to 1.0 m/s and it lost
+    # the lead in the roundabout (seed 2, session 29). Through the actuator's 0.15-s lag a
     # step of the command by more than 0.4 m/s^2 is an uncomfortable jerk event: behind a lead slowing at
     # 1.2 m/s^2 to a stop the rules and the gap law asked -1.7, -4.0, -3.0, -2.1 m/s^2 in four steps, and
     # each of the route's two stops was 6-7 events (route seed 0, session 27's trace: 14 of its 23). 0: off
@@ -390,8 +393,9 @@ class E2EAgent:
         self._guard_dt: float | None = None  # ... and the time since the one before it (None: the first)
         self._gap_integral_ms = 0.0  # the time integral of the gap beyond d* (m s), for gap_integral_gain
         self._braked = False  # a rule braked the last guarded step
-        self._urgent = False  # the last guarded step's gap, time-to-collision or hard-braking lead: brake at once
-        self._hard_braking = False  # the lead's speed line fell faster than lead_hard_brake_mps2 (the last step)
+        self._urgent = False  # the last guarded step's gap, time-to-collision or braking lead: brake at once
+        self._was_urgent = False  # ... and the step's before
+        self._lead_braking = False  # the lead braking on the lead_brake_window_s line (after the hold, or hard)
         self._recent: list[tuple[float, float, float, float]] = []  # (t_s, gap used, lead speed, lateral
         # lead position) over estimate_window_s
         self._gaps: list[tuple[float, float]] = []  # (t_s, gap used) over the standstill memory
@@ -647,7 +651,7 @@ class E2EAgent:
         a = min(a, self._stop_behind(gap, lead_v, lead_mean, v, t_s, steady, lead_a, slow_a))
         room = max(gap - 0.5, 0.1)  # braking distance left, with half a metre to spare
         need = -closing * closing / (2 * room) if closing > 0 else -1.5
-        self._urgent = gap < self.sup.min_gap_m or ttc < self.sup.min_ttc_s or self._hard_braking
+        self._urgent = gap < self.sup.min_gap_m or ttc < self.sup.min_ttc_s or self._lead_braking
         if gap < self.sup.min_gap_m:  # this close, stop before the lead as if it stood (its speed reads
             # late, and nearer than about 2 m its base is under the bonnet: the range cannot shrink further)
             a = min(a, need, -v * v / (2 * room), -1.0)
@@ -719,13 +723,14 @@ class E2EAgent:
         return plan_mps2 + share * (law - plan_mps2)
 
     def _comfort(self, cmd: Command, v: float) -> Command:
-        """The command just guarded, braking tapered into a stop (:meth:`_stop_taper`), its rise limited when
+        """The command just guarded, braking tapered into a stop (``stop_taper_per_s``), its rise limited when
         pulling away (``start_rise_mps3``) and its change while moving (``comfort_jerk_mps3``)."""
         a = cmd.accel_mps2
-        taper = self._stop_taper(v)
-        if taper is not None and a < -taper[0] and v > 0.05 and self.last_gap_m is not None:
-            if taper[1] <= self.last_gap_m - self.sup.stop_taper_room_m:
-                a = -taper[0]
+        k, floor = self.sup.stop_taper_per_s, self.sup.stop_taper_floor_mps2
+        if k > 0 and a < -(floor + k * v) and v > 0.05 and self.last_gap_m is not None:
+            to_rest_m = v / k - floor / (k * k) * math.log1p(k * v / floor)  # braking on the taper
+            if to_rest_m <= self.last_gap_m - self.sup.stop_taper_room_m:
+                a = -(floor + k * v)
         rise = self.sup.start_rise_mps3
         if rise > 0 and v < self.sup.start_rise_below_mps and self._guard_dt is not None:
             before = self.last_cmd.accel_mps2 if v >= STANDING_MPS else max(self.last_cmd.accel_mps2, 0.0)
@@ -734,20 +739,12 @@ class E2EAgent:
         if jerk > 0 and v >= STANDING_MPS and self._guard_dt is not None:
             before = self.last_cmd.accel_mps2
             limited = jerk_limited(before, a, self._guard_dt, jerk)
-            a = min(a, limited) if self._urgent else limited  # urgent: braking harder at once
+            if self._urgent:
+                a = min(a, limited)  # braking harder at once
+            elif not self._was_urgent:  # (the step after: as asked, not a slow release of a brake a blip set)
+                a = limited
+        self._was_urgent = self._urgent
         return cmd if a == cmd.accel_mps2 else Command(accel_mps2=a, steer_rad=cmd.steer_rad)
-
-    def _stop_taper(self, v: float) -> tuple[float, float] | None:
-        """The stop taper's braking at ``v`` (m/s^2, positive) and the distance braking on it takes to rest
-        (m): linear (``stop_taper_per_s``) or jerk-bounded (``stop_taper_jerk_mps3``); None when off."""
-        k, jerk, f = self.sup.stop_taper_per_s, self.sup.stop_taper_jerk_mps3, self.sup.stop_taper_floor_mps2
-        if jerk > 0:  # dv/dt = -sqrt(u), u = f^2 + 2 J v: x = [2/3 u^1.5 - 2 f^2 u^0.5] / (4 J^2) from f^2 to u(v)
-            u = f * f + 2.0 * jerk * v
-            to_rest_m = (2.0 / 3.0 * (u ** 1.5 - f ** 3) - 2.0 * f * f * (math.sqrt(u) - f)) / (4.0 * jerk * jerk)
-            return math.sqrt(u), to_rest_m
-        if k > 0:
-            return f + k * v, v / k - f / (k * k) * math.log1p(k * v / f)
-        return None
 
     def _gap_integral(self, gap_mean_m: float, v: float) -> float:
         """The integral term of ``gap_integral_gain`` (m/s^2): the gain times the time integral of
@@ -783,9 +780,8 @@ class E2EAgent:
         gentler than 1 m/s^2.
         ``steady``: the lead's pose holds still, and the braking distance is not kept to
         ``lead_stop_room_share`` of the way. ``lead_a``, ``slow_a``: from :meth:`_lead_speed_lines`."""
-        falling = lead_a is not None and lead_a < -self.sup.lead_brake_mps2
+        fast = falling = lead_a is not None and lead_a < -self.sup.lead_brake_mps2
         hard = falling and self.sup.lead_hard_brake_mps2 > 0 and lead_a < -self.sup.lead_hard_brake_mps2
-        self._hard_braking = hard
         if self.sup.lead_slowing_mps2 > 0:
             if not falling and slow_a is not None and slow_a < -self.sup.lead_slowing_mps2:
                 falling, lead_a = True, slow_a
@@ -794,6 +790,7 @@ class E2EAgent:
         elif self._braking_since is None:
             self._braking_since = t_s
         braking = falling and (hard or t_s - self._braking_since >= self.sup.lead_brake_hold_s - 1e-9)
+        self._lead_braking = braking and fast
         standing = lead_mean_mps < self.sup.lead_standing_mps
         if not (braking or standing) or v <= 0.1:
             return np.inf
