@@ -3,7 +3,7 @@
 # (speed_warmup: at the first frame it read a lead at 4-5 m/s at 0.4-0.6 m/s, and every run began with a
 # brake of up to -7 m/s^2); a lead speed falling faster than 4 m/s^2 on its 0.4-s line counts as braking
 # without the 0.15-s hold (lead_hard_brake_mps2); a moving car's command changes at most 2.4 m/s^3, the
-# expert's limit, except that the gap, the time-to-collision or a braking lead brake it at once
+# expert's limit, except that the gap, the time-to-collision or a hard-braking lead brake it at once
 # (comfort_jerk_mps3); and a lead speed rising faster than 0.7 m/s^2 on its 1-s line is fed forward at any
 # speed (lead_rise_ff_mps2). Measured in BENCHMARKS.md, "A comfort limit on the command".
 gap_growth_mps: 3.0

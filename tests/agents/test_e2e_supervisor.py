@@ -467,10 +467,8 @@ def test_a_lead_whose_speed_falls_fast_is_stopped_behind_with_the_margin(tiny_co
         stop = -v * v / (2 * (gap + lead_v * lead_v / (2 * decel) - margin))
         if on:
             assert stop < -1.0 and abs(cmd.accel_mps2 - stop) < 0.05  # the fitted rate is the 3 m/s^2
-            assert agent._urgent  # (comfort_jerk_mps3 lets it brake at once)
         else:
             assert cmd.accel_mps2 > stop + 1.0  # the TTC rules alone brake far less
-            assert not agent._urgent
     # a lead at a steady speed is not braked for
     agent = _agent(tiny_config, lead_brake_mps2=1.5)
     agent._ground_x = None
@@ -508,8 +506,13 @@ def test_a_lead_that_brakes_harder_than_the_hard_limit_is_stopped_behind_without
         agent = _agent(tiny_config, lead_brake_mps2=1.5, lead_brake_hold_s=hold, lead_hard_brake_mps2=hard_mps2)
         agent._ground_x = None
         speeds = [v] * 20 + [max(v - decel * 0.05 * k, 0.0) for k in range(1, 30)]
-        accels = [agent._guard(cruise, _at_gap(gap, s), v=v, t_s=0.05 * k).accel_mps2 for k, s in enumerate(speeds)]
-        return next(k for k, a in enumerate(accels) if a < -1.0)
+        accels, urgent = [], []
+        for k, s in enumerate(speeds):
+            accels.append(agent._guard(cruise, _at_gap(gap, s), v=v, t_s=0.05 * k).accel_mps2)
+            urgent.append(agent._urgent)
+        first = next(k for k, a in enumerate(accels) if a < -1.0)
+        assert urgent[first] is (hard_mps2 > 0 and decel > hard_mps2)  # (comfort_jerk_mps3 brakes it at once)
+        return first
 
     # at 5 m/s^2 the line passes -3 a step or two after -1.5: the brake comes before the hold is over
     assert first_brake(5.0, 3.0) < first_brake(5.0, 0.0)

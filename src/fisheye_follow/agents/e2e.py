@@ -41,7 +41,7 @@ speed falls hard is braked for without the hold; with ``speed_warmup`` the lead 
 car until the velocity head compares frames its whole interval apart (the first half second).
 
 Comfort, off by default: with ``comfort_jerk_mps3`` the command of a moving car changes at most that fast
-(the expert's jerk limit), except that the gap, the time-to-collision or a braking lead brake it at once
+(the expert's jerk limit), except that the gap, the time-to-collision or a hard-braking lead brake it at once
 (and the step after, it is as asked).
 
 A lateral aid, off by default and on in the shipped file's settings: with ``trail_blend`` the car
@@ -190,9 +190,11 @@ class SupervisorConfig:
     comfort_jerk_mps3: float = 0.0  # >0: a moving car's command changes at most this fast (m/s^3), both ways
     # (control.longitudinal.jerk_limited, as the expert's command at its GapControllerGains.comfort_jerk_mps3),
     # except that it brakes harder at once when the gap is below min_gap_m, the time-to-collision below
-    # min_ttc_s or the lead brakes on the lead_brake_mps2 line, and is as asked the step after: released
-    # at the limit, a two-step brake on a misread lead speed slowed the car from 3.8 to 1.0 m/s and it lost
-    # the lead in the roundabout (seed 2, session 29). Through the actuator's 0.15-s lag a
+    # min_ttc_s or the lead brakes harder than lead_hard_brake_mps2, and is as asked the step after:
+    # released at the limit, a two-step brake on a misread lead speed slowed the car from 3.8 to 1.0 m/s
+    # and it lost the lead in the roundabout (seed 2, session 29; braking at once also for the
+    # lead_brake_mps2 line after its hold brought back the brake pulses of the route's stops). Through the
+    # actuator's 0.15-s lag a
     # step of the command by more than 0.4 m/s^2 is an uncomfortable jerk event: behind a lead slowing at
     # 1.2 m/s^2 to a stop the rules and the gap law asked -1.7, -4.0, -3.0, -2.1 m/s^2 in four steps, and
     # each of the route's two stops was 6-7 events (route seed 0, session 27's trace: 14 of its 23). 0: off
@@ -393,9 +395,9 @@ class E2EAgent:
         self._guard_dt: float | None = None  # ... and the time since the one before it (None: the first)
         self._gap_integral_ms = 0.0  # the time integral of the gap beyond d* (m s), for gap_integral_gain
         self._braked = False  # a rule braked the last guarded step
-        self._urgent = False  # the last guarded step's gap, time-to-collision or braking lead: brake at once
+        self._urgent = False  # the last guarded step's gap, time-to-collision or hard-braking lead: brake at once
         self._was_urgent = False  # ... and the step's before
-        self._lead_braking = False  # the lead braking on the lead_brake_window_s line (after the hold, or hard)
+        self._hard_braking = False  # the lead's speed line fell faster than lead_hard_brake_mps2 (the last step)
         self._recent: list[tuple[float, float, float, float]] = []  # (t_s, gap used, lead speed, lateral
         # lead position) over estimate_window_s
         self._gaps: list[tuple[float, float]] = []  # (t_s, gap used) over the standstill memory
@@ -651,7 +653,7 @@ class E2EAgent:
         a = min(a, self._stop_behind(gap, lead_v, lead_mean, v, t_s, steady, lead_a, slow_a))
         room = max(gap - 0.5, 0.1)  # braking distance left, with half a metre to spare
         need = -closing * closing / (2 * room) if closing > 0 else -1.5
-        self._urgent = gap < self.sup.min_gap_m or ttc < self.sup.min_ttc_s or self._lead_braking
+        self._urgent = gap < self.sup.min_gap_m or ttc < self.sup.min_ttc_s or self._hard_braking
         if gap < self.sup.min_gap_m:  # this close, stop before the lead as if it stood (its speed reads
             # late, and nearer than about 2 m its base is under the bonnet: the range cannot shrink further)
             a = min(a, need, -v * v / (2 * room), -1.0)
@@ -780,7 +782,7 @@ class E2EAgent:
         gentler than 1 m/s^2.
         ``steady``: the lead's pose holds still, and the braking distance is not kept to
         ``lead_stop_room_share`` of the way. ``lead_a``, ``slow_a``: from :meth:`_lead_speed_lines`."""
-        fast = falling = lead_a is not None and lead_a < -self.sup.lead_brake_mps2
+        falling = lead_a is not None and lead_a < -self.sup.lead_brake_mps2
         hard = falling and self.sup.lead_hard_brake_mps2 > 0 and lead_a < -self.sup.lead_hard_brake_mps2
         if self.sup.lead_slowing_mps2 > 0:
             if not falling and slow_a is not None and slow_a < -self.sup.lead_slowing_mps2:
@@ -790,7 +792,7 @@ class E2EAgent:
         elif self._braking_since is None:
             self._braking_since = t_s
         braking = falling and (hard or t_s - self._braking_since >= self.sup.lead_brake_hold_s - 1e-9)
-        self._lead_braking = braking and fast
+        self._hard_braking = hard
         standing = lead_mean_mps < self.sup.lead_standing_mps
         if not (braking or standing) or v <= 0.1:
             return np.inf
