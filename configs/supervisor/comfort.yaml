@@ -1,7 +1,7 @@
 # pull_away.yaml's settings (the shipped file's in session 28) with session 29's five: the network's lead
 # speed is taken as the ego's until the velocity head compares frames its whole 0.5 s apart
 # (speed_warmup: at the first frame it read a lead at 4-5 m/s at 0.4-0.6 m/s, and every run began with a
-# brake of up to -7 m/s^2); a lead speed falling faster than 4 m/s^2 on its 0.4-s line counts as braking
+# brake of up to -7 m/s^2); a lead speed falling faster than 3 m/s^2 on its 0.4-s line counts as braking
 # without the 0.15-s hold (lead_hard_brake_mps2); a moving car's command changes at most 2.4 m/s^3, the
 # expert's limit, except that the gap, the time-to-collision or a hard-braking lead brake it at once
 # (comfort_jerk_mps3); and a lead speed rising faster than 0.7 m/s^2 on its 1-s line is fed forward at any
@@ -33,6 +33,6 @@ pull_away_lead_accel: true
 lead_start_mps2: 0.3
 start_rise_mps3: 2.4
 speed_warmup: true
-lead_hard_brake_mps2: 4.0
+lead_hard_brake_mps2: 3.0
 comfort_jerk_mps3: 2.4
 lead_rise_ff_mps2: 0.7

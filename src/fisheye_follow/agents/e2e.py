@@ -194,10 +194,10 @@ class SupervisorConfig:
     # released at the limit, a two-step brake on a misread lead speed slowed the car from 3.8 to 1.0 m/s
     # and it lost the lead in the roundabout (seed 2, session 29; braking at once also for the
     # lead_brake_mps2 line after its hold brought back the brake pulses of the route's stops). Through the
-    # actuator's 0.15-s lag a
-    # step of the command by more than 0.4 m/s^2 is an uncomfortable jerk event: behind a lead slowing at
-    # 1.2 m/s^2 to a stop the rules and the gap law asked -1.7, -4.0, -3.0, -2.1 m/s^2 in four steps, and
-    # each of the route's two stops was 6-7 events (route seed 0, session 27's trace: 14 of its 23). 0: off
+    # actuator's 0.15-s lag a step of the command by more than 0.4 m/s^2 is an uncomfortable jerk event:
+    # behind a lead slowing at 1.2 m/s^2 to a stop the rules and the gap law asked -1.7, -4.0, -3.0, -2.1
+    # m/s^2 in four steps, and each of the route's two stops was 6-7 events (route seed 0, session 27's
+    # trace: 14 of its 23). 0: off
     gap_integral_gain: float = 0.0  # >0: m/s^2 added per metre-second of the averaged gap used beyond
     # d*(v): integral gap feedback, which the proportional blend lacks. The plan asks for a little
     # acceleration at a steady gap, and the blend balanced it 0.19 m inside d* (route seed 0, the lead
