@@ -2,7 +2,8 @@
 # speed is taken as the ego's until the velocity head compares frames its whole 0.5 s apart
 # (speed_warmup: at the first frame it read a lead at 4-5 m/s at 0.4-0.6 m/s, and every run began with a
 # brake of up to -7 m/s^2); a lead speed falling faster than 3 m/s^2 on its 0.4-s line counts as braking
-# without the 0.15-s hold (lead_hard_brake_mps2); a moving car's command changes at most 2.4 m/s^3, the
+# without the 0.15-s hold (lead_hard_brake_mps2) while the network's gap shrinks faster than 0.5 m/s
+# (lead_hard_brake_closing_mps); a moving car's command changes at most 2.4 m/s^3, the
 # expert's limit, except that the gap, the time-to-collision or a hard-braking lead brake it at once
 # (comfort_jerk_mps3); and a lead speed rising faster than 0.7 m/s^2 on its 1-s line is fed forward at any
 # speed (lead_rise_ff_mps2). Measured in BENCHMARKS.md, "A comfort limit on the command".
@@ -36,3 +37,4 @@ speed_warmup: true
 lead_hard_brake_mps2: 3.0
 comfort_jerk_mps3: 2.4
 lead_rise_ff_mps2: 0.7
+lead_hard_brake_closing_mps: 0.5

@@ -521,6 +521,29 @@ def test_a_lead_that_brakes_harder_than_the_hard_limit_is_stopped_behind_without
     assert first_brake(2.5, 3.0) == first_brake(2.5, 0.0)
 
 
+def test_the_hard_brake_test_asks_for_a_closing_gap_when_told(tiny_config):
+    v, hold = 5.0, 0.15
+    cruise = Command(accel_mps2=0.0, steer_rad=0.0)
+
+    def first_brake(gap_rate_mps, closing_mps):
+        agent = _agent(tiny_config, lead_brake_mps2=1.5, lead_brake_hold_s=hold, lead_hard_brake_mps2=3.0,
+                       lead_hard_brake_closing_mps=closing_mps)
+        agent._ground_x = None
+        for k in range(49):  # the speed falls at 5 m/s^2 after a steady second, the gap at this rate after it
+            t = 0.05 * k
+            gap = 8.0 + gap_rate_mps * max(t - 1.0, 0.0)
+            speed = max(v - 5.0 * max(t - 1.0, 0.0), 0.0)
+            if agent._guard(cruise, _at_gap(gap, speed), v=v, t_s=t).accel_mps2 < -1.0:
+                return k, agent._urgent
+
+    at_once, urgent = first_brake(0.0, 0.0)
+    assert urgent  # the hard test alone: at once
+    held, urgent = first_brake(0.0, 0.5)  # the gap holds: a misread speed, braked for only after the hold
+    assert held > at_once and not urgent
+    closing, urgent = first_brake(-3.0, 0.5)  # the gap shrinks too: at once
+    assert urgent and closing < held
+
+
 def test_while_the_velocity_head_warms_up_the_lead_is_taken_as_fast_as_the_car(tiny_config):
     from dataclasses import replace
 

@@ -219,6 +219,11 @@ class SupervisorConfig:
     # at 15.55 s, -3.4 at 15.60 and -4.3 at 15.65, and the hold put the brake at 15.70 s, 0.8 s after the
     # lead's, where each 0.05 s costs the car 0.25 m of the gap it stops at (brake_5 seed 0, session 29);
     # on route seed 0's trace the line of a lead slowing at 1.2 m/s^2 never fell below -3 (5,880 steps). 0: off
+    lead_hard_brake_closing_mps: float = 0.0  # >0: the hard test counts only while the network's gap also
+    # shrinks faster than this (its line over range_rate_window_s): in the roundabout the network's speed of a
+    # lead at a steady 4 m/s fell from 3.8 to 2.9 m/s in 0.25 s while its gap held (its rate -0.07 m/s), the
+    # test fired, and the car braked at -3.6 m/s^2 and fell 5.6 m behind d* (seed 2, session 29); behind the
+    # lead braking from 5 m/s the rate was -0.52 to -0.90 m/s when the line passed -2.5 to -4.3. 0: off
     lead_slowing_mps2: float = 0.0  # >0: a second, slower test of the same kind: a lead whose network speed
     # falls faster than this on a line over lead_slowing_window_s (for lead_brake_hold_s) is taken to keep
     # slowing so. A lead that slows gently to a stop (1.2 m/s^2 at the route's stops) hardly ever crossed
@@ -398,6 +403,7 @@ class E2EAgent:
         self._urgent = False  # the last guarded step's gap, time-to-collision or hard-braking lead: brake at once
         self._was_urgent = False  # ... and the step's before
         self._hard_braking = False  # the lead's speed line fell faster than lead_hard_brake_mps2 (the last step)
+        self._net_gap_rate: float | None = None  # the network gap's rate this step (m/s; negative: closing)
         self._recent: list[tuple[float, float, float, float]] = []  # (t_s, gap used, lead speed, lateral
         # lead position) over estimate_window_s
         self._gaps: list[tuple[float, float]] = []  # (t_s, gap used) over the standstill memory
@@ -624,6 +630,7 @@ class E2EAgent:
         # the network's lead speed lags a slowing lead by about a second; the rate of its own gap
         # estimate (a line over the window) does not
         self._net_gaps, net_gap_rate = _windowed_rate(self._net_gaps, t_s, gap, self.sup.range_rate_window_s)
+        self._net_gap_rate = net_gap_rate
         if net_gap_rate is not None:
             closing = max(closing, -net_gap_rate)
         geo = self._geometric_gap(out, t_s)
@@ -784,6 +791,9 @@ class E2EAgent:
         ``lead_stop_room_share`` of the way. ``lead_a``, ``slow_a``: from :meth:`_lead_speed_lines`."""
         falling = lead_a is not None and lead_a < -self.sup.lead_brake_mps2
         hard = falling and self.sup.lead_hard_brake_mps2 > 0 and lead_a < -self.sup.lead_hard_brake_mps2
+        closing_min = self.sup.lead_hard_brake_closing_mps
+        if hard and closing_min > 0:
+            hard = self._net_gap_rate is not None and self._net_gap_rate < -closing_min
         if self.sup.lead_slowing_mps2 > 0:
             if not falling and slow_a is not None and slow_a < -self.sup.lead_slowing_mps2:
                 falling, lead_a = True, slow_a
