@@ -1,4 +1,4 @@
-# pull_away.yaml's settings (the shipped file's in session 28) with session 29's five: the network's lead
+# pull_away.yaml's settings (the shipped file's in session 28) with session 29's six: the network's lead
 # speed is taken as the ego's until the velocity head compares frames its whole 0.5 s apart
 # (speed_warmup: at the first frame it read a lead at 4-5 m/s at 0.4-0.6 m/s, and every run began with a
 # brake of up to -7 m/s^2); a lead speed falling faster than 3 m/s^2 on its 0.4-s line counts as braking
