@@ -1,10 +1,9 @@
 """The checkpoint that ships inside the package: fp16 weights of ``runs/full13`` (sessions 24-25's
 DAgger round on the network shipped before it, ``configs/full_finetune_13.yaml``), released in
 session 26 with the supervisor settings it is measured with (``configs/supervisor/trail_gate.yaml``:
-its gap calibration and the gate on the lead's trail over ``standstill_hold.yaml``), again in session
-28, the weights bit for bit, with ``configs/supervisor/pull_away.yaml`` (``trail_gate.yaml`` and the
-pull-away aids), and in session 29 with ``configs/supervisor/comfort.yaml`` (``pull_away.yaml`` and the
-comfort limit on the command).
+its gap calibration and the gate on the lead's trail over ``standstill_hold.yaml``), and again in
+session 28, the weights bit for bit, with ``configs/supervisor/pull_away.yaml`` (``trail_gate.yaml``
+and the pull-away aids).
 
 How it was made, from nothing: ``docs/reproduce.md``. The two networks shipped before it are kept in
 the repository: ``weights/follownet_cpu_v1.pt`` (sessions 5-15; stage 1 ``configs/cpu.yaml`` and
