@@ -6,7 +6,9 @@
 # (lead_hard_brake_closing_mps); a moving car's command changes at most 2.4 m/s^3, the
 # expert's limit, except that the gap, the time-to-collision or a hard-braking lead brake it at once
 # (comfort_jerk_mps3); and a lead speed rising faster than 0.7 m/s^2 on its 1-s line is fed forward at any
-# speed (lead_rise_ff_mps2). Measured in BENCHMARKS.md, "A comfort limit on the command".
+# speed (lead_rise_ff_mps2). Measured in BENCHMARKS.md, "A comfort limit on the command", and not
+# shipped: by day it jerked far less (route 3.9 events/km against 12.8) and braked better, but the night
+# and dusk routes' max e_long grew to 6.5-6.6 m (seed 0).
 gap_growth_mps: 3.0
 geometric_agree_fraction: 0.5
 geometric_max_m: 5.0
