@@ -784,8 +784,9 @@ class E2EAgent:
                      steady: bool, lead_a: float | None, slow_a: float | None) -> float:
         """The deceleration that stops the car ``lead_stop_margin_m`` behind where a braking lead will
         stand (its network speed ``lead_v`` has fallen faster than ``lead_brake_mps2``, or on the longer
-        line faster than ``lead_slowing_mps2``, for ``lead_brake_hold_s``, and keeps falling so) or behind
-        a standing lead (its averaged speed below ``lead_standing_mps``); +inf when neither, or when it is
+        line faster than ``lead_slowing_mps2``, for ``lead_brake_hold_s`` — at once when faster than
+        ``lead_hard_brake_mps2``, which also marks the step urgent — and keeps falling so) or behind a
+        standing lead (its averaged speed below ``lead_standing_mps``); +inf when neither, or when it is
         gentler than 1 m/s^2.
         ``steady``: the lead's pose holds still, and the braking distance is not kept to
         ``lead_stop_room_share`` of the way. ``lead_a``, ``slow_a``: from :meth:`_lead_speed_lines`."""
