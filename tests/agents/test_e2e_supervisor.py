@@ -734,6 +734,36 @@ def test_a_moving_car_s_command_changes_at_most_the_comfort_jerk_unless_braking_
         assert (a < -1.0) if urgent else (a == pytest.approx(-0.12))
 
 
+def test_a_brake_a_rule_set_is_released_at_the_release_rate_until_the_command_is_back_on_the_asked(tiny_config):
+    agent = _agent(tiny_config, comfort_jerk_mps3=2.4, comfort_release_mps3=10.0)
+    agent._guard_dt = 0.05
+    go = Command(accel_mps2=1.0, steer_rad=0.0)
+
+    def comfort(asked_mps2, before_mps2, braked=False):
+        agent.last_cmd, agent._braked = Command(before_mps2, 0.0), braked
+        return agent._comfort(Command(asked_mps2, 0.0), 5.0).accel_mps2
+
+    assert comfort(1.0, -3.0) == pytest.approx(-2.88)  # no rule braked yet: the comfort limit
+    assert comfort(-3.0, -3.0, braked=True) == -3.0  # a rule brakes ...
+    assert comfort(1.0, -3.0) == pytest.approx(-2.5)  # ... then the brake is released at 10 m/s^3 ...
+    assert comfort(1.0, -2.5) == pytest.approx(-2.0)  # ... step after step ...
+    assert comfort(-1.9, -2.0) == -1.9  # ... until the command is as asked ...
+    assert comfort(1.0, -1.9) == pytest.approx(-1.78)  # ... and then the comfort limit again
+    assert comfort(-3.0, -3.0, braked=True) == -3.0
+    assert comfort(-4.0, -3.0) == pytest.approx(-3.12)  # asked to brake harder: the comfort limit, and the
+    assert comfort(1.0, -3.12) == pytest.approx(-3.0)  # release is over
+    agent._urgent = True  # a brake set at once is released so too
+    assert comfort(-7.0, -3.0) == -7.0
+    agent._urgent = False
+    assert comfort(-2.0, -7.0) == -2.0  # (the step after: as asked)
+    assert comfort(1.0, -2.0) == pytest.approx(-1.5)
+    plain = _agent(tiny_config, comfort_jerk_mps3=2.4)  # without the field: released at the comfort limit
+    plain._guard_dt, plain.last_cmd, plain._braked = 0.05, Command(-3.0, 0.0), True
+    plain._comfort(Command(-3.0, 0.0), 5.0)
+    plain._braked = False
+    assert plain._comfort(go, 5.0).accel_mps2 == pytest.approx(-2.88)
+
+
 def test_the_gap_integral_adds_the_gain_times_the_integrated_gap_error_within_its_bound(tiny_config):
     from fisheye_follow.protocol import FOLLOWING_POLICY
 

@@ -42,7 +42,7 @@ car until the velocity head compares frames its whole interval apart (the first 
 
 Comfort, off by default: with ``comfort_jerk_mps3`` the command of a moving car changes at most that fast
 (the expert's jerk limit), except that the gap, the time-to-collision or a hard-braking lead brake it at once
-(and the step after, it is as asked).
+(and the step after, it is as asked); with ``comfort_release_mps3`` a brake a rule set is released faster.
 
 A lateral aid, off by default and on in the shipped file's settings: with ``trail_blend`` the car
 steers on the path the lead drove as the agent saw it (the lead's positions kept in the odometry
@@ -198,6 +198,11 @@ class SupervisorConfig:
     # behind a lead slowing at 1.2 m/s^2 to a stop the rules and the gap law asked -1.7, -4.0, -3.0, -2.1
     # m/s^2 in four steps, and each of the route's two stops was 6-7 events (route seed 0, session 27's
     # trace: 14 of its 23). 0: off
+    comfort_release_mps3: float = 0.0  # >0: once a rule has braked the car (or braked it at once), the
+    # command rises back towards the one asked at most this fast (m/s^3) instead of comfort_jerk_mps3, until
+    # it is back on it: released at 2.4 m/s^3 from a -7 m/s^2 brake that a misread lead speed set, the car
+    # slowed from 3.9 to 1.4 m/s behind a lead at 3.5 m/s and fell 6.5 m behind (route_night seed 0,
+    # session 29). 0: at comfort_jerk_mps3
     gap_integral_gain: float = 0.0  # >0: m/s^2 added per metre-second of the averaged gap used beyond
     # d*(v): integral gap feedback, which the proportional blend lacks. The plan asks for a little
     # acceleration at a steady gap, and the blend balanced it 0.19 m inside d* (route seed 0, the lead
@@ -402,6 +407,7 @@ class E2EAgent:
         self._braked = False  # a rule braked the last guarded step
         self._urgent = False  # the last guarded step's gap, time-to-collision or hard-braking lead: brake at once
         self._was_urgent = False  # ... and the step's before
+        self._releasing = False  # comfort_release_mps3: a rule braked, and the command is not back on the asked
         self._hard_braking = False  # the lead's speed line fell faster than lead_hard_brake_mps2 (the last step)
         self._net_gap_rate: float | None = None  # the network gap's rate this step (m/s; negative: closing)
         self._recent: list[tuple[float, float, float, float]] = []  # (t_s, gap used, lead speed, lateral
@@ -746,12 +752,16 @@ class E2EAgent:
             a = min(a, before + rise * self._guard_dt)
         jerk = self.sup.comfort_jerk_mps3
         if jerk > 0 and v >= STANDING_MPS and self._guard_dt is not None:
-            before = self.last_cmd.accel_mps2
+            before, asked = self.last_cmd.accel_mps2, a
             limited = jerk_limited(before, a, self._guard_dt, jerk)
             if self._urgent:
                 a = min(a, limited)  # braking harder at once
             elif not self._was_urgent:  # (the step after: as asked, not a slow release of a brake a blip set)
-                a = limited
+                release = self.sup.comfort_release_mps3
+                a = jerk_limited(before, a, self._guard_dt, release) if (
+                    self._releasing and release > 0 and a > before) else limited
+                self._releasing = self._releasing and a < asked
+            self._releasing = self._releasing or self._braked or self._urgent
         self._was_urgent = self._urgent
         return cmd if a == cmd.accel_mps2 else Command(accel_mps2=a, steer_rad=cmd.steer_rad)
 
