@@ -694,6 +694,44 @@ def test_braking_into_a_stop_is_tapered_where_the_gap_leaves_room_for_it(tiny_co
     assert comfort(0.0, 3.0) == hard  # at rest: the brake holds as asked
 
 
+def test_the_jerk_bounded_taper_brakes_on_its_curve_and_no_limit_holds_its_release_back(tiny_config):
+    import math
+
+    jerk, floor = 2.0, 0.3
+    agent = _agent(tiny_config, stop_taper_jerk_mps3=jerk, stop_taper_floor_mps2=floor, stop_taper_room_m=1.0,
+                   stop_taper_ahead_s=0.2, comfort_jerk_mps3=2.4, start_rise_mps3=2.4, start_rise_below_mps=2.0)
+    # its distance to rest against a fine integration of dv/dt = -sqrt(f^2 + 2 J v) from 1.5 m/s
+    v, x, dt = 1.5, 0.0, 1e-5
+    while v > 0:
+        x += v * dt
+        v -= math.sqrt(floor * floor + 2 * jerk * v) * dt
+    braking, to_rest = agent._stop_taper(1.5, 1.5)
+    assert braking == pytest.approx(math.sqrt(0.09 + 6.0)) and to_rest == pytest.approx(x, rel=1e-3)
+    assert agent._stop_taper(1.5, 0.5)[0] == pytest.approx(math.sqrt(0.09 + 2.0))  # (read at the speed ahead)
+    assert agent._stop_taper(1.5, 0.5)[1] == to_rest
+    hard = Command(accel_mps2=-3.0, steer_rad=0.1)
+    agent._guard_dt, agent.last_gap_m = 0.05, 3.0
+
+    def comfort(v, before_mps2, urgent=False):
+        agent.last_cmd, agent._urgent = Command(before_mps2, 0.0), urgent
+        return agent._comfort(hard, v).accel_mps2
+
+    # moving at 1 m/s after -2.5 m/s^2: the curve at 1 - 0.2 * 2.5 = 0.5 m/s, a release of 0.95 m/s^2 in a
+    # step that neither the comfort limit (0.12) nor the rise limit (0.12) holds back, urgent or not
+    assert comfort(1.0, -2.5) == pytest.approx(-math.sqrt(0.09 + 2.0))
+    assert comfort(1.0, -2.5, urgent=True) == pytest.approx(-math.sqrt(0.09 + 2.0))
+    assert comfort(0.4, -1.0) == pytest.approx(-math.sqrt(0.09 + 0.8))  # (0.4 - 0.2 = 0.2 m/s ahead)
+    assert comfort(0.1, -1.0) == pytest.approx(-floor)  # at rest ahead: the floor
+    assert comfort(1.0, -2.5) == pytest.approx(-math.sqrt(0.09 + 2.0))
+    agent.last_gap_m = 1.0 + to_rest - 0.01  # no room for the taper from 1.5 m/s: limited as asked
+    assert comfort(1.5, -2.5) == pytest.approx(-2.62)
+    # the rise limit counts from the brake while the car rolls (above 0.05 m/s), not from 0
+    agent.last_gap_m = 3.0
+    agent.last_cmd = Command(-1.0, 0.0)
+    assert agent._comfort(Command(0.9, 0.0), 0.1).accel_mps2 == pytest.approx(-0.88)
+    assert agent._comfort(Command(0.9, 0.0), 0.0).accel_mps2 == pytest.approx(0.12)
+
+
 def test_pulling_away_the_command_rises_at_most_the_limit_from_zero(tiny_config):
     agent = _agent(tiny_config, start_rise_mps3=2.5, start_rise_below_mps=2.0)
     agent._guard_dt, agent.last_cmd = 0.05, Command(accel_mps2=-1.0, steer_rad=0.0)

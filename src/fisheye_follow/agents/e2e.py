@@ -42,7 +42,8 @@ car until the velocity head compares frames its whole interval apart (the first 
 
 Comfort, off by default: with ``comfort_jerk_mps3`` the command of a moving car changes at most that fast
 (the expert's jerk limit), except that the gap, the time-to-collision or a hard-braking lead brake it at once
-(and the step after, it is as asked); with ``comfort_release_mps3`` a brake a rule set is released faster.
+(and the step after, it is as asked); with ``comfort_release_mps3`` a brake a rule set is released faster,
+and with ``stop_taper_jerk_mps3`` the car brakes into a stop on a jerk-bounded curve.
 
 A lateral aid, off by default and on in the shipped file's settings: with ``trail_blend`` the car
 steers on the path the lead drove as the agent saw it (the lead's positions kept in the odometry
@@ -183,6 +184,17 @@ class SupervisorConfig:
     # stop (route seed 0). 0: off
     stop_taper_floor_mps2: float = 0.3
     stop_taper_room_m: float = 1.0
+    stop_taper_jerk_mps3: float = 0.0  # >0: the taper (on even with stop_taper_per_s at 0) brakes at most
+    # sqrt(stop_taper_floor_mps2^2 + 2 * this * v), the braking that, released at this jerk, is down to the
+    # floor as the car comes to rest; neither comfort_jerk_mps3 nor start_rise_mps3 holds back its release,
+    # and the rise limit counts from the brake until the car is at rest (0.05 m/s), not from 0 below
+    # STANDING_MPS. The linear taper asks for a release of 2 m/s^3 per m/s^2 of braking, the limits held it
+    # back, and the car came to rest on -2.4 to -2.7 m/s^2 (route_night seed 0, session 30; route seed 0,
+    # session 29: -0.9 and -1.8), an uncomfortable jerk event at each stop. 0: the linear taper
+    stop_taper_ahead_s: float = 0.35  # the jerk-bounded taper reads its curve at the speed this much later at
+    # the last command's braking: the odometry's speed is a frame old and the actuator lags 0.15 s; on the
+    # curve at the measured speed the car still came to rest on -1.5 to -1.9 m/s^2, at 0.2 s ahead on -0.7 to
+    # -0.8, at 0.35 s on less than the event's share (route and route_night seed 0, the first stop, session 30)
     start_rise_mps3: float = 0.0  # >0: below start_rise_below_mps the command rises at most this fast, from
     # 0 at rest (a standing car's brake is released at once): the car pulled away on a step from -1 to
     # +0.9 m/s^2, an uncomfortable jerk event at every start. 0: off
@@ -738,23 +750,28 @@ class E2EAgent:
         return plan_mps2 + share * (law - plan_mps2)
 
     def _comfort(self, cmd: Command, v: float) -> Command:
-        """The command just guarded, braking tapered into a stop (``stop_taper_per_s``), its rise limited when
-        pulling away (``start_rise_mps3``) and its change while moving (``comfort_jerk_mps3``)."""
-        a = cmd.accel_mps2
-        k, floor = self.sup.stop_taper_per_s, self.sup.stop_taper_floor_mps2
-        if k > 0 and a < -(floor + k * v) and v > 0.05 and self.last_gap_m is not None:
-            to_rest_m = v / k - floor / (k * k) * math.log1p(k * v / floor)  # braking on the taper
-            if to_rest_m <= self.last_gap_m - self.sup.stop_taper_room_m:
-                a = -(floor + k * v)
+        """The command just guarded, braking tapered into a stop (``stop_taper_per_s``, or jerk-bounded with
+        ``stop_taper_jerk_mps3``, whose release no limit holds back), its rise limited when pulling away
+        (``start_rise_mps3``) and its change while moving (``comfort_jerk_mps3``; a brake a rule set released at
+        ``comfort_release_mps3``)."""
+        a, tapered = cmd.accel_mps2, False
+        taper = self._stop_taper(v, max(v + min(self.last_cmd.accel_mps2, 0.0) * self.sup.stop_taper_ahead_s, 0.0))
+        if taper is not None and a < -taper[0] and v > 0.05 and self.last_gap_m is not None:
+            if taper[1] <= self.last_gap_m - self.sup.stop_taper_room_m:
+                a, tapered = -taper[0], self.sup.stop_taper_jerk_mps3 > 0
         rise = self.sup.start_rise_mps3
-        if rise > 0 and v < self.sup.start_rise_below_mps and self._guard_dt is not None:
-            before = self.last_cmd.accel_mps2 if v >= STANDING_MPS else max(self.last_cmd.accel_mps2, 0.0)
+        if rise > 0 and v < self.sup.start_rise_below_mps and self._guard_dt is not None and not tapered:
+            # (from the brake while the car moves; with the jerk-bounded taper, until it is at rest)
+            moving = v >= STANDING_MPS or (self.sup.stop_taper_jerk_mps3 > 0 and v > 0.05)
+            before = self.last_cmd.accel_mps2 if moving else max(self.last_cmd.accel_mps2, 0.0)
             a = min(a, before + rise * self._guard_dt)
         jerk = self.sup.comfort_jerk_mps3
         if jerk > 0 and v >= STANDING_MPS and self._guard_dt is not None:
             before, asked = self.last_cmd.accel_mps2, a
             limited = jerk_limited(before, a, self._guard_dt, jerk)
-            if self._urgent:
+            if tapered and a > before:
+                pass  # the jerk-bounded taper's release: bounded by its own curve
+            elif self._urgent:
                 a = min(a, limited)  # braking harder at once
             elif not self._was_urgent:  # (the step after: as asked, not a slow release of a brake a blip set)
                 release = self.sup.comfort_release_mps3
@@ -764,6 +781,19 @@ class E2EAgent:
             self._releasing = self._releasing or self._braked or self._urgent
         self._was_urgent = self._urgent
         return cmd if a == cmd.accel_mps2 else Command(accel_mps2=a, steer_rad=cmd.steer_rad)
+
+    def _stop_taper(self, v: float, v_ahead: float) -> tuple[float, float] | None:
+        """The stop taper's braking at ``v`` (m/s^2, positive) and the distance braking on it takes to rest
+        (m): jerk-bounded (``stop_taper_jerk_mps3``, its braking read at ``v_ahead``) or linear
+        (``stop_taper_per_s``); None when off."""
+        k, jerk, f = self.sup.stop_taper_per_s, self.sup.stop_taper_jerk_mps3, self.sup.stop_taper_floor_mps2
+        if jerk > 0:  # dv/dt = -sqrt(u), u = f^2 + 2 J v: x = [2/3 u^1.5 - 2 f^2 u^0.5] / (4 J^2), from f^2 to u(v)
+            u = f * f + 2.0 * jerk * v
+            to_rest_m = (2.0 / 3.0 * (u ** 1.5 - f ** 3) - 2.0 * f * f * (math.sqrt(u) - f)) / (4.0 * jerk * jerk)
+            return math.sqrt(f * f + 2.0 * jerk * v_ahead), to_rest_m
+        if k > 0:
+            return f + k * v, v / k - f / (k * k) * math.log1p(k * v / f)
+        return None
 
     def _gap_integral(self, gap_mean_m: float, v: float) -> float:
         """The integral term of ``gap_integral_gain`` (m/s^2): the gain times the time integral of
