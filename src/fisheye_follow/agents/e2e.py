@@ -190,11 +190,14 @@ class SupervisorConfig:
     # and the rise limit counts from the brake until the car is at rest (0.05 m/s), not from 0 below
     # STANDING_MPS. The linear taper asks for a release of 2 m/s^3 per m/s^2 of braking, the limits held it
     # back, and the car came to rest on -2.4 to -2.7 m/s^2 (route_night seed 0, session 30; route seed 0,
-    # session 29: -0.9 and -1.8), an uncomfortable jerk event at each stop. 0: the linear taper
+    # session 29: -0.9 and -1.8), an uncomfortable jerk event at each stop. It acts at any speed where its room
+    # test passes, and read ahead it brakes less than that test assumes: from 5 m/s the PBD fell to 1.82 m
+    # (2.88 without it; session 30, smooth_stop.yaml). 0: the linear taper
     stop_taper_ahead_s: float = 0.35  # the jerk-bounded taper reads its curve at the speed this much later at
     # the last command's braking: the odometry's speed is a frame old and the actuator lags 0.15 s; on the
-    # curve at the measured speed the car still came to rest on -1.5 to -1.9 m/s^2, at 0.2 s ahead on -0.7 to
-    # -0.8, at 0.35 s on less than the event's share (route and route_night seed 0, the first stop, session 30)
+    # curve at the measured speed the car still came to rest on -1.5 to -1.9 m/s^2, at 0.2 s ahead on -0.66
+    # (route seed 0), at 0.35 s on -0.36 and -0.09 with no event (route and route_night seed 0, the first
+    # stop, session 30)
     start_rise_mps3: float = 0.0  # >0: below start_rise_below_mps the command rises at most this fast, from
     # 0 at rest (a standing car's brake is released at once): the car pulled away on a step from -1 to
     # +0.9 m/s^2, an uncomfortable jerk event at every start. 0: off
