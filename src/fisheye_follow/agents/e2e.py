@@ -70,6 +70,8 @@ from .mask_range import (blob_bearing, cell_azimuths, largest_blob, mask_ground_
                          on_bearing, row_step, upsampled_mask)
 from .planner import LeadTrail, PlannerConfig
 
+ROLLING_MPS = 0.05  # above this the car still rolls (the taper and the lost-lead braking act; below: at rest)
+
 
 @dataclass(frozen=True)
 class SupervisorConfig:
@@ -605,7 +607,7 @@ class E2EAgent:
         return max(float(out.lead_speed_mps), 0.0)
 
     def _slow_down(self, v: float, decel_mps2: float | None = None) -> Command:
-        a = -(decel_mps2 or self.sup.lost_decel_mps2) if v > 0.05 else -1.0
+        a = -(decel_mps2 or self.sup.lost_decel_mps2) if v > ROLLING_MPS else -1.0
         self.last_cmd = Command(accel_mps2=a, steer_rad=self.last_cmd.steer_rad)
         return self.last_cmd
 
@@ -757,22 +759,22 @@ class E2EAgent:
         ``stop_taper_jerk_mps3``, whose release no limit holds back), its rise limited when pulling away
         (``start_rise_mps3``) and its change while moving (``comfort_jerk_mps3``; a brake a rule set released at
         ``comfort_release_mps3``)."""
-        a, tapered = cmd.accel_mps2, False
+        a, on_jerk_taper = cmd.accel_mps2, False  # (the jerk-bounded taper set the command)
         taper = self._stop_taper(v, max(v + min(self.last_cmd.accel_mps2, 0.0) * self.sup.stop_taper_ahead_s, 0.0))
-        if taper is not None and a < -taper[0] and v > 0.05 and self.last_gap_m is not None:
+        if taper is not None and a < -taper[0] and v > ROLLING_MPS and self.last_gap_m is not None:
             if taper[1] <= self.last_gap_m - self.sup.stop_taper_room_m:
-                a, tapered = -taper[0], self.sup.stop_taper_jerk_mps3 > 0
+                a, on_jerk_taper = -taper[0], self.sup.stop_taper_jerk_mps3 > 0
         rise = self.sup.start_rise_mps3
-        if rise > 0 and v < self.sup.start_rise_below_mps and self._guard_dt is not None and not tapered:
+        if rise > 0 and v < self.sup.start_rise_below_mps and self._guard_dt is not None and not on_jerk_taper:
             # (from the brake while the car moves; with the jerk-bounded taper, until it is at rest)
-            moving = v >= STANDING_MPS or (self.sup.stop_taper_jerk_mps3 > 0 and v > 0.05)
+            moving = v >= STANDING_MPS or (self.sup.stop_taper_jerk_mps3 > 0 and v > ROLLING_MPS)
             before = self.last_cmd.accel_mps2 if moving else max(self.last_cmd.accel_mps2, 0.0)
             a = min(a, before + rise * self._guard_dt)
         jerk = self.sup.comfort_jerk_mps3
         if jerk > 0 and v >= STANDING_MPS and self._guard_dt is not None:
             before, asked = self.last_cmd.accel_mps2, a
             limited = jerk_limited(before, a, self._guard_dt, jerk)
-            if tapered and a > before:
+            if on_jerk_taper and a > before:
                 pass  # the jerk-bounded taper's release: bounded by its own curve
             elif self._urgent:
                 a = min(a, limited)  # braking harder at once
