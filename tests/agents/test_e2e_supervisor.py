@@ -795,6 +795,10 @@ def test_a_brake_a_rule_set_is_released_at_the_release_rate_until_the_command_is
     agent._urgent = False
     assert comfort(-2.0, -7.0) == -2.0  # (the step after: as asked)
     assert comfort(1.0, -2.0) == pytest.approx(-1.5)
+    assert comfort(-3.0, -3.0, braked=True) == -3.0  # a rule brakes the car to rest: at rest the latch ends,
+    agent.last_cmd = Command(-3.0, 0.0)
+    agent._comfort(Command(-3.0, 0.0), 0.1)
+    assert comfort(1.0, -3.0) == pytest.approx(-2.88)  # and moving again, the comfort limit
     plain = _agent(tiny_config, comfort_jerk_mps3=2.4)  # without the field: released at the comfort limit
     plain._guard_dt, plain.last_cmd, plain._braked = 0.05, Command(-3.0, 0.0), True
     plain._comfort(Command(-3.0, 0.0), 5.0)

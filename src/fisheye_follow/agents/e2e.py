@@ -217,9 +217,9 @@ class SupervisorConfig:
     # trace: 14 of its 23). 0: off
     comfort_release_mps3: float = 0.0  # >0: once a rule has braked the car (or braked it at once), the
     # command rises back towards the one asked at most this fast (m/s^3) instead of comfort_jerk_mps3, until
-    # it is back on it: released at 2.4 m/s^3 from a -7 m/s^2 brake that a misread lead speed set, the car
-    # slowed from 3.9 to 1.4 m/s behind a lead at 3.5 m/s and fell 6.5 m behind (route_night seed 0,
-    # session 29). 0: at comfort_jerk_mps3
+    # it is back on it or the car is at rest (below STANDING_MPS): released at 2.4 m/s^3 from a -7 m/s^2
+    # brake that a misread lead speed set, the car slowed from 3.9 to 1.4 m/s behind a lead at 3.5 m/s and
+    # fell 6.5 m behind (route_night seed 0, session 29). 0: at comfort_jerk_mps3
     gap_integral_gain: float = 0.0  # >0: m/s^2 added per metre-second of the averaged gap used beyond
     # d*(v): integral gap feedback, which the proportional blend lacks. The plan asks for a little
     # acceleration at a steady gap, and the blend balanced it 0.19 m inside d* (route seed 0, the lead
@@ -784,6 +784,8 @@ class E2EAgent:
                     self._releasing and release > 0 and a > before) else limited
                 self._releasing = self._releasing and a < asked
             self._releasing = self._releasing or self._braked or self._urgent
+        elif v < STANDING_MPS:
+            self._releasing = False  # (at rest the brake is spent: pulling away is not its release)
         self._was_urgent = self._urgent
         return cmd if a == cmd.accel_mps2 else Command(accel_mps2=a, steer_rad=cmd.steer_rad)
 
