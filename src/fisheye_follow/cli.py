@@ -225,6 +225,18 @@ def _cmd_trace(args) -> int:
     from .eval.supervisor_trace import format_trace, trace_episode
 
     _set_threads(args)
+    beside = {}
+    for path in args.beside:  # read first: a bad file fails before the episode runs
+        try:
+            stored = json.loads(path.read_text())
+            beside[path.stem] = stored["rows"]
+        except (OSError, ValueError, KeyError, TypeError) as e:
+            raise FisheyeFollowError(f"{path}: not a trace written by `fisheye-follow trace --out` ({e})") from e
+        if stored.get("scenario") != args.scenario or stored.get("seed") != args.seed:
+            raise FisheyeFollowError(f"{path}: a trace of {stored.get('scenario')} seed {stored.get('seed')}, "
+                                     f"not of {args.scenario} seed {args.seed}")
+    if beside and args.plot is None:
+        raise FisheyeFollowError("--beside draws stored traces beside this one: give --plot PNG too")
     agent = make_agent(args.agent, args.checkpoint, _supervisor(args), args.backend, _onnx_dir(args, args.agent))
     rows = trace_episode(agent, args.scenario, args.seed, args.until)
     print(format_trace(rows, args.from_s, args.every))
@@ -234,6 +246,15 @@ def _cmd_trace(args) -> int:
                                         "checkpoint": _checkpoint_label(args),
                                         "rows": rows}, default=float))
         print(f"trace: {args.out} ({len(rows)} steps)")
+    if args.plot:
+        from .eval.plots import plot_traces
+
+        label = args.supervisor_config.stem if args.supervisor_config else (
+            "no supervisor" if args.no_supervisor else "the checkpoint's settings")
+        plot_traces({label: rows, **beside}, args.plot, args.from_s or None, args.until,
+                    title=f"{args.agent} on {args.scenario} (seed {args.seed}); acceleration: actual (thick), "
+                          "commanded (thin), jerk events (triangles)")
+        print(f"plot: {args.plot}")
     return 0
 
 
@@ -492,6 +513,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--every", type=float, default=0.5, help="print a row every this many s (0: every step); "
                    "steps braking harder than 2.5 m/s^2 are always printed")
     p.add_argument("--out", type=Path, default=None, help="write every step here (JSON)")
+    p.add_argument("--plot", type=Path, default=None, metavar="PNG",
+                   help="draw speeds, e_long and the acceleration with its jerk events, from --from to --until")
+    p.add_argument("--beside", type=Path, nargs="+", default=[], metavar="JSON",
+                   help="with --plot: traces of the same scenario and seed (--out files) drawn beside this one")
     _add_supervisor_args(p)
     _add_backend_args(p)
     p.set_defaults(func=_cmd_trace)

@@ -48,3 +48,45 @@ def test_the_printed_trace_samples_the_rows_and_keeps_every_hard_brake():
     assert [ln.split(" | ")[0] for ln in lines] == ["| 0.50", "| 1.00", "| 1.25", "| 1.50", "| 2.00"]
     assert " - " in lines[0]  # no geometric gap that step
     assert "yes" in format_trace(rows, every_s=0).splitlines()[2 + 2]  # standing at step 3
+
+
+def test_trace_series_gives_e_long_on_d_star_and_the_metrics_jerk_events():
+    from fisheye_follow.eval.metrics import uncomfortable_jerk_events
+    from fisheye_follow.eval.plots import trace_series
+    from fisheye_follow.protocol import FOLLOWING_POLICY
+
+    # 4 s straight at 5 m/s, the acceleration stepping from 0 to -2 m/s^2 at 2 s (one event), 8 m behind
+    n = 80
+    rows = [{"t_s": (i + 1) * DT_S, "ego_v_mps": 5.0, "lead_v_mps": 5.0, "ego_yaw_rad": 0.0, "gap_m": 8.0,
+             "ego_accel_mps2": 0.0 if i < 40 else -2.0, "accel_mps2": 0.0 if i < 39 else -2.0} for i in range(n)]
+    s = trace_series(rows)
+    assert s["e_long_m"] == pytest.approx(8.0 - FOLLOWING_POLICY.desired_gap_m(5.0))
+    assert len(s["jerk_starts"]) == 1 and 36 <= s["jerk_starts"][0] <= 40
+    assert len(s["jerk_starts"]) == uncomfortable_jerk_events(s["ego_a"], 0.0 * s["ego_a"])
+    # a heading that turns at a steady rate is no event; one that starts turning at 5 m/s is (lateral)
+    turning = [dict(r, ego_accel_mps2=0.0, ego_yaw_rad=0.0 if i < 40 else 0.4 * (i - 40) * DT_S)
+               for i, r in enumerate(rows)]
+    assert len(trace_series(turning)["jerk_starts"]) == 1
+    steady = [dict(r, ego_accel_mps2=0.0, ego_yaw_rad=0.4 * i * DT_S) for i, r in enumerate(rows)]
+    assert len(trace_series(steady)["jerk_starts"]) == 0
+
+
+def test_the_trace_command_plots_its_trace_beside_stored_ones(tmp_path, capsys):
+    from fisheye_follow.cli import main
+
+    ckpt = tiny_checkpoint(tmp_path / "c.pt")
+    base = ["trace", "--checkpoint", str(ckpt), "--scenario", "brake_3.5", "--until", "0.3"]
+    stored = tmp_path / "before.json"
+    assert main(base + ["--out", str(stored)]) == 0
+    png = tmp_path / "plot.png"
+    assert main(base + ["--plot", str(png), "--beside", str(stored)]) == 0
+    assert f"plot: {png}" in capsys.readouterr().out
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
+    # stored traces are checked before the episode runs
+    assert main(base + ["--beside", str(stored)]) == 2
+    assert "give --plot" in capsys.readouterr().err
+    assert main(base + ["--seed", "1", "--plot", str(png), "--beside", str(stored)]) == 2
+    assert "not of brake_3.5 seed 1" in capsys.readouterr().err
+    (tmp_path / "bad.json").write_text("{}")
+    assert main(base + ["--plot", str(png), "--beside", str(tmp_path / "bad.json")]) == 2
+    assert "not a trace" in capsys.readouterr().err

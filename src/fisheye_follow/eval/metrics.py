@@ -47,17 +47,24 @@ def moving_average(x: np.ndarray, window_s: float, dt_s: float = DT_S) -> np.nda
     return num / den
 
 
+def uncomfortable_jerk_starts(accel_long: np.ndarray, accel_lat: np.ndarray, dt_s: float = DT_S,
+                              limit: float = JERK_LIMIT_MPS3) -> np.ndarray:
+    """Step indices ``(E,)`` where a maximal run of steps begins in which the longitudinal or lateral
+    jerk, from the 0.2 s moving average of the actual acceleration, exceeds ``limit`` (index i: the
+    jerk between steps i and i + 1)."""
+    if len(accel_long) < 2:
+        return np.zeros(0, np.int64)
+    jl = np.diff(moving_average(np.asarray(accel_long, np.float64), JERK_SMOOTHING_S, dt_s)) / dt_s
+    jt = np.diff(moving_average(np.asarray(accel_lat, np.float64), JERK_SMOOTHING_S, dt_s)) / dt_s
+    over = (np.abs(jl) > limit) | (np.abs(jt) > limit)
+    return np.flatnonzero(over & ~np.concatenate([[False], over[:-1]]))
+
+
 def uncomfortable_jerk_events(accel_long: np.ndarray, accel_lat: np.ndarray, dt_s: float = DT_S,
                               limit: float = JERK_LIMIT_MPS3) -> int:
     """Number of maximal runs of steps in which the longitudinal or lateral jerk, from the
     0.2 s moving average of the actual acceleration, exceeds ``limit``."""
-    if len(accel_long) < 2:
-        return 0
-    jl = np.diff(moving_average(np.asarray(accel_long, np.float64), JERK_SMOOTHING_S, dt_s)) / dt_s
-    jt = np.diff(moving_average(np.asarray(accel_lat, np.float64), JERK_SMOOTHING_S, dt_s)) / dt_s
-    over = (np.abs(jl) > limit) | (np.abs(jt) > limit)
-    starts = over & ~np.concatenate([[False], over[:-1]])
-    return int(starts.sum())
+    return int(len(uncomfortable_jerk_starts(accel_long, accel_lat, dt_s, limit)))
 
 
 def tracking_kept(gap_m: np.ndarray, collision: str | None, dt_s: float = DT_S) -> bool:
