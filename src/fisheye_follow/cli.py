@@ -225,17 +225,20 @@ def _cmd_trace(args) -> int:
     from .eval.supervisor_trace import format_trace, trace_episode
 
     _set_threads(args)
-    beside = {}
+    label = args.supervisor_config.stem if args.supervisor_config else (
+        "no supervisor" if args.no_supervisor else "the checkpoint's settings")
+    traces = {label: None}  # (this run's rows go first)
     for path in args.beside:  # read first: a bad file fails before the episode runs
         try:
             stored = json.loads(path.read_text())
-            beside[path.stem] = stored["rows"]
-        except (OSError, ValueError, KeyError, TypeError) as e:
+            name = stored.get("supervisor", path.stem)
+            traces[name if name not in traces else f"{name} ({path.stem})"] = stored["rows"]
+        except (OSError, ValueError, KeyError, TypeError, AttributeError) as e:
             raise FisheyeFollowError(f"{path}: not a trace written by `fisheye-follow trace --out` ({e})") from e
         if stored.get("scenario") != args.scenario or stored.get("seed") != args.seed:
             raise FisheyeFollowError(f"{path}: a trace of {stored.get('scenario')} seed {stored.get('seed')}, "
                                      f"not of {args.scenario} seed {args.seed}")
-    if beside and args.plot is None:
+    if args.beside and args.plot is None:
         raise FisheyeFollowError("--beside draws stored traces beside this one: give --plot PNG too")
     agent = make_agent(args.agent, args.checkpoint, _supervisor(args), args.backend, _onnx_dir(args, args.agent))
     rows = trace_episode(agent, args.scenario, args.seed, args.until)
@@ -243,15 +246,14 @@ def _cmd_trace(args) -> int:
     if args.out:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(json.dumps({"agent": args.agent, "scenario": args.scenario, "seed": args.seed,
-                                        "checkpoint": _checkpoint_label(args),
+                                        "checkpoint": _checkpoint_label(args), "supervisor": label,
                                         "rows": rows}, default=float))
         print(f"trace: {args.out} ({len(rows)} steps)")
     if args.plot:
         from .eval.plots import plot_traces
 
-        label = args.supervisor_config.stem if args.supervisor_config else (
-            "no supervisor" if args.no_supervisor else "the checkpoint's settings")
-        plot_traces({label: rows, **beside}, args.plot, args.from_s or None, args.until,
+        traces[label] = rows
+        plot_traces(traces, args.plot, args.from_s or None, args.until,
                     title=f"{args.agent} on {args.scenario} (seed {args.seed}); acceleration: actual (thick), "
                           "commanded (thin), jerk events (triangles)")
         print(f"plot: {args.plot}")

@@ -78,6 +78,7 @@ def test_the_trace_command_plots_its_trace_beside_stored_ones(tmp_path, capsys):
     base = ["trace", "--checkpoint", str(ckpt), "--scenario", "brake_3.5", "--until", "0.3"]
     stored = tmp_path / "before.json"
     assert main(base + ["--out", str(stored)]) == 0
+    assert json.loads(stored.read_text())["supervisor"] == "the checkpoint's settings"  # (its label there)
     png = tmp_path / "plot.png"
     assert main(base + ["--plot", str(png), "--beside", str(stored)]) == 0
     assert f"plot: {png}" in capsys.readouterr().out
