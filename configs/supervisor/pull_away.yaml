@@ -1,5 +1,5 @@
-# The settings the shipped network (runs/full13) is measured with since session 28, and recorded in its
-# file by `release --supervisor-config`: trail_gate.yaml's settings (the file's in sessions 26-27)
+# The settings the shipped network (runs/full13) was measured with in sessions 28-30, and recorded in its
+# file by `release --supervisor-config` then: trail_gate.yaml's settings (the file's in sessions 26-27)
 # with the pull-away aids. A car held at rest behind a standing lead lets go once the network's lead
 # speed rises on its 1-s line faster than 0.3 m/s^2 (lead_start_mps2), pulls away on the gap law alone
 # (pull_away_blend) with that rise fed forward (pull_away_lead_accel), both fading out by
