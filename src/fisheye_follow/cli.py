@@ -179,14 +179,26 @@ def _onnx_dir(args, agent: str):
 def _supervisor(args):
     """The network agents' supervisor, as :func:`~fisheye_follow.agents.e2e.supervisor_config` takes
     it: the checkpoint's own settings (True), off with ``--no-supervisor``, or the fields of
-    ``--supervisor-config FILE`` over the checkpoint's settings."""
-    from .agents.e2e import read_supervisor_fields
+    ``--supervisor-config FILE`` over the checkpoint's settings (a note on stderr names those the file
+    leaves as they are), or over the defaults with ``--supervisor-base defaults``."""
+    from .agents.e2e import checkpoint_supervisor, load_supervisor_config, read_supervisor_fields, supervisor_changes
+    from .eval.benchmark import agent_checkpoint
 
     if args.supervisor_config is not None and args.no_supervisor:
         raise FisheyeFollowError("--supervisor-config and --no-supervisor contradict each other: pick one")
-    if args.supervisor_config is not None:
-        return read_supervisor_fields(args.supervisor_config)
-    return not args.no_supervisor
+    if args.supervisor_config is None:
+        return not args.no_supervisor
+    if args.supervisor_base == "defaults":
+        return load_supervisor_config(args.supervisor_config)
+    fields = read_supervisor_fields(args.supervisor_config)
+    ckpt = agent_checkpoint(args.agent, args.checkpoint)
+    if ckpt is not None and Path(ckpt).is_file():
+        kept = {k: v for k, v in supervisor_changes(checkpoint_supervisor(ckpt)).items() if k not in fields}
+        if kept:  # (a settings file measured on another release would silently run with these too)
+            print(f"supervisor: {args.supervisor_config} leaves {len(kept)} of the settings {ckpt} was released "
+                  f"with as they are: {kept}; --supervisor-base defaults takes its fields over the defaults",
+                  file=sys.stderr)
+    return fields
 
 
 def _checkpoint_label(args) -> str:
@@ -399,6 +411,9 @@ def _add_supervisor_args(p) -> None:
     p.add_argument("--supervisor-config", type=Path, default=None, metavar="FILE",
                    help="YAML of SupervisorConfig fields that replace the checkpoint's own settings (the defaults, "
                         "unless the checkpoint was released with others; configs/supervisor/)")
+    p.add_argument("--supervisor-base", choices=("checkpoint", "defaults"), default="checkpoint",
+                   help="what --supervisor-config's fields replace: the checkpoint's own settings (default) or "
+                        "the defaults (a file's settings alone, e.g. one measured on an earlier release)")
 
 
 def _set_threads(args) -> None:

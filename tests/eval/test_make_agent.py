@@ -154,8 +154,10 @@ def test_a_released_checkpoint_carries_the_supervisor_it_was_measured_with(tmp_p
     assert make_agent("e2e", released, supervisor=SupervisorConfig()).sup == SupervisorConfig()
 
 
-def test_evaluate_names_a_released_checkpoints_supervisor_in_the_run_identity(monkeypatch, tmp_path):
-    """Resumed runs must not mix a checkpoint run with its own supervisor and one with the defaults."""
+def test_evaluate_names_a_released_checkpoints_supervisor_in_the_run_identity(monkeypatch, tmp_path, capsys):
+    """Resumed runs must not mix a checkpoint run with its own supervisor and one with the defaults; a
+    file over the checkpoint's settings says which of them it leaves, and ``--supervisor-base defaults``
+    runs the file's settings alone."""
     from fisheye_follow.cli import main
     from fisheye_follow.model.train import release_weights
 
@@ -168,6 +170,13 @@ def test_evaluate_names_a_released_checkpoints_supervisor_in_the_run_identity(mo
     cfg.write_text("headway_gap_m: 4\n")
     assert main(base + ["--supervisor-config", str(cfg)]) == 0
     assert seen["identity"]["supervisor_config"] == {"gap_growth_mps": 3.0, "headway_gap_m": 4.0}
+    assert "leaves 1 of the settings" in capsys.readouterr().err  # gap_growth_mps, kept from the release
+    assert main(base + ["--supervisor-config", str(cfg), "--supervisor-base", "defaults"]) == 0
+    assert seen["identity"]["supervisor_config"] == {"headway_gap_m": 4.0} and seen["sup"].gap_growth_mps != 3.0
+    assert "leaves" not in capsys.readouterr().err
+    cfg.write_text("headway_gap_m: 4\ngap_growth_mps: 2.0\n")  # a file that sets every field the release did
+    assert main(base + ["--supervisor-config", str(cfg)]) == 0
+    assert seen["sup"].gap_growth_mps == 2.0 and "leaves" not in capsys.readouterr().err
     assert main(base + ["--no-supervisor"]) == 0
     assert "supervisor_config" not in seen["identity"] and not seen["sup"].enabled
 
