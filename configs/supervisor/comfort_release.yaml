@@ -3,9 +3,9 @@
 # released at 10 m/s^3 instead of the comfort limit's 2.4 (comfort_release_mps3), until the command is
 # back on the one asked or the car is at rest: with comfort.yaml a brake on a gap misread out of a turn
 # at night was released so slowly that the car fell from 3.8 to 1.4 m/s behind a lead at 3.5 and 6.5 m
-# behind d* (route_night seed 0). Measured in
-# BENCHMARKS.md, "Releasing the rules' brakes, and a jerk-bounded stop (session 30)", and with the
-# latch ended at rest, "comfort_release.yaml shipped (session 31)".
+# behind d* (route_night seed 0). Measured in BENCHMARKS.md, "Releasing the rules' brakes, and a
+# jerk-bounded stop (session 30)", and with the latch ended at rest, "comfort_release.yaml shipped
+# (session 31)".
 gap_growth_mps: 3.0
 geometric_agree_fraction: 0.5
 geometric_max_m: 5.0
