@@ -404,6 +404,28 @@ def test_a_rate_weighted_by_row_spacing_does_not_read_a_jump_from_a_far_row_as_s
     assert rate(True, [near] * 16) == pytest.approx(0.0, abs=1e-9)
 
 
+def test_a_rate_fitted_to_near_readings_only_reads_no_speed_from_a_jump_off_a_far_row(tiny_config):
+    """With ``range_rate_near_only`` a reading at or beyond ``geometric_max_m`` empties the rate's window:
+    the jump from the far row to the near one is no closing, and a lead closing on near rows is."""
+    probe = _agent(tiny_config)
+    col = probe._ground_x[:, probe._ground_x.shape[1] // 2] - 3.6
+    rows = np.flatnonzero(np.isfinite(col))
+    far, near, nearer = rows[0], rows[1], rows[2]
+    limit = 0.5 * (col[far] + col[near])  # the far row beyond it, the near ones within
+
+    def rate(near_only, seq):
+        agent = _agent(tiny_config, range_rate_near_only=near_only, geometric_max_m=limit)
+        for i, r in enumerate(seq):
+            agent._geometric_gap(_out(agent, r), 0.05 * i)
+        return agent._range_rate
+
+    jump = [far] * 10 + [near] * 12
+    assert rate(False, jump) < -3.0
+    assert rate(True, jump) == pytest.approx(0.0, abs=1e-9)
+    closing = [near] * 10 + [nearer] * 10  # a real approach on rows within the limit
+    assert rate(False, closing) < -1.0 and rate(True, closing) == pytest.approx(rate(False, closing))
+
+
 def test_a_geometric_range_far_nearer_than_the_network_lead_is_left_out_when_asked(tiny_config):
     cruise = Command(accel_mps2=0.5, steer_rad=0.0)
 

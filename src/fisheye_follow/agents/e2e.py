@@ -121,6 +121,10 @@ class SupervisorConfig:
     # braked the car behind the lead). 0: at any bearing
     range_rate_weighted: bool = False  # the geometric range's line fit weighs each reading by one over the
     # spacing of its row (a far row spans metres of road: a jump from it to a near row is not a speed)
+    range_rate_near_only: bool = False  # the geometric range's rate is fitted only to readings nearer than
+    # geometric_max_m, where the range is used (a reading there or farther empties the window): a lead
+    # read on rows at 10.3, 5.7 and 3.9 m while 4.9-5.1 m ahead gave 5.4 m/s of closing for 2.0, a
+    # time-to-collision of 0.73 s and a brake at once (accel_0_20 seed 0, session 31)
     policy_blend: float = 0.0  # >0: this share of the plan's acceleration is replaced by the following
     # policy's gap law (the expert's, control.longitudinal.gap_policy_accel) on the gap used (averaged over
     # estimate_window_s) and the lead's speed (the ego's plus the rate of the network's gap): gap feedback
@@ -636,6 +640,10 @@ class E2EAgent:
             self._range_rate = 0.0
             return None
         gap = float(grid[cell]) - EGO_CAR.front_bumper_x_m
+        if self.sup.range_rate_near_only and gap >= self.sup.geometric_max_m:
+            self._ranges.clear()
+            self._range_rate = 0.0
+            return gap
         weight = 1.0 / min(max(row_step(grid, cell), 0.05), 50.0) if self.sup.range_rate_weighted else 1.0
         self._ranges, rate = _windowed_rate(self._ranges, t_s, gap, self.sup.range_rate_window_s, weight)
         if rate is not None:
