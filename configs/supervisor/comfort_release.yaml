@@ -1,5 +1,5 @@
-# The settings the shipped network (runs/full13) is measured with since session 31, and recorded in its
-# file by `release --supervisor-config`: comfort.yaml's settings (session 29) with a brake a rule set
+# The settings the shipped network (runs/full13) was measured with in session 31, and recorded in its
+# file by `release --supervisor-config` then: comfort.yaml's settings (session 29) with a brake a rule set
 # released at 10 m/s^3 instead of the comfort limit's 2.4 (comfort_release_mps3), until the command is
 # back on the one asked or the car is at rest: with comfort.yaml a brake on a gap misread out of a turn
 # at night was released so slowly that the car fell from 3.8 to 1.4 m/s behind a lead at 3.5 and 6.5 m

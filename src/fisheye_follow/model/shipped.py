@@ -3,8 +3,10 @@ DAgger round on the network shipped before it, ``configs/full_finetune_13.yaml``
 session 26 with the supervisor settings it is measured with (``configs/supervisor/trail_gate.yaml``:
 its gap calibration and the gate on the lead's trail over ``standstill_hold.yaml``), and again in
 session 28, the weights bit for bit, with ``configs/supervisor/pull_away.yaml`` (``trail_gate.yaml``
-and the pull-away aids), and in session 31 with ``configs/supervisor/comfort_release.yaml`` (those and
-the comfort limit on the command, whose rules' brakes are released faster).
+and the pull-away aids), in session 31 with ``configs/supervisor/comfort_release.yaml`` (those and
+the comfort limit on the command, whose rules' brakes are released faster), and in session 32 with
+``configs/supervisor/near_range_rate.yaml`` (those, with the geometric range's rate fitted only to
+near readings).
 
 How it was made, from nothing: ``docs/reproduce.md``. The two networks shipped before it are kept in
 the repository: ``weights/follownet_cpu_v1.pt`` (sessions 5-15; stage 1 ``configs/cpu.yaml`` and
