@@ -1,11 +1,11 @@
 # The settings the shipped network (runs/full13) is measured with since session 32, and recorded in its
 # file by `release --supervisor-config`: comfort_release.yaml's settings (session 31) with the geometric
-# range's rate fitted only to readings nearer than geometric_max_m (range_rate_near_only). A lead 5.5-6.5 m
+# range's rate fitted only to readings nearer than geometric_max_m (range_rate_near_only). A lead 4.9-6.3 m
 # ahead sits where the mask's lowest edge flickers between the feature rows that meet the road at 5.72 and
-# 3.95 m; the rate's line through those readings read 1.3-2.3 m/s of closing for a steady gap, and the
-# time-to-collision rule braked the car (route_dusk seed 0 at 242 s, right_angle seed 0 at 12.2 s, the
-# jerk events from rest in accel_0_20). Measured in BENCHMARKS.md, "range_rate_near_only shipped
-# (session 32)".
+# 3.95 m; the rate's line through those readings read 1.3-2.3 m/s of closing for a steady gap
+# (route_dusk seed 0 at 242 s, right_angle seed 0 at 12.2 s) and 5.4 m/s for 2 (accel_0_20 seed 0 at
+# 11.0 s), and the time-to-collision rule braked the car. Measured in BENCHMARKS.md,
+# "near_range_rate.yaml shipped (session 32)".
 gap_growth_mps: 3.0
 geometric_agree_fraction: 0.5
 geometric_max_m: 5.0
