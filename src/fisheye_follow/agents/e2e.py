@@ -635,13 +635,9 @@ class E2EAgent:
             grid = self._ground_x_fine  # (upsampled only where it is used)
             mask = upsampled_mask(out.mask_logits, out.keep, grid.shape, self.engine.cfg.mask_threshold)
         cell = None if off_axis else nearest_ground_cell(mask, grid)
-        if cell is None:
-            self._ranges.clear()
-            self._range_rate = 0.0
-            return None
-        gap = float(grid[cell]) - EGO_CAR.front_bumper_x_m
-        if self.sup.range_rate_near_only and gap >= self.sup.geometric_max_m:
-            self._ranges.clear()
+        gap = None if cell is None else float(grid[cell]) - EGO_CAR.front_bumper_x_m
+        if gap is None or (self.sup.range_rate_near_only and gap >= self.sup.geometric_max_m):
+            self._ranges.clear()  # no reading, or one the rate is not fitted to: no rate
             self._range_rate = 0.0
             return gap
         weight = 1.0 / min(max(row_step(grid, cell), 0.05), 50.0) if self.sup.range_rate_weighted else 1.0
