@@ -566,6 +566,54 @@ def test_the_hard_brake_test_asks_for_a_closing_gap_when_told(tiny_config):
     assert urgent and closing < held
 
 
+def test_a_falling_lead_whose_mask_grows_fast_is_braked_for_without_the_hold(tiny_config):
+    v, hold = 5.0, 0.15
+    cruise = Command(accel_mps2=0.0, steer_rad=0.0)
+
+    def run(loom_per_s, falls=True, grows=True):
+        """(accels, urgent) per step: a steady second, then the network's speed falls at 2.5 m/s^2 (never
+        past the hard limit's 3) and the gap closes at 2 m/s, the mask growing as a lead that near does."""
+        agent = _agent(tiny_config, lead_brake_mps2=1.5, lead_brake_hold_s=hold, lead_hard_brake_mps2=3.0,
+                       lead_hard_brake_closing_mps=0.5, lead_loom_per_s=loom_per_s)
+        agent._ground_x = None
+        accels, urgent = [], []
+        for k in range(40):
+            t = 0.05 * k
+            after = max(t - 1.0, 0.0)
+            gap = 8.0 - 2.0 * after
+            speed = max(v - 2.5 * after, 0.0) if falls else v
+            cells = round(40 * (8.0 / gap) ** 2) if grows else 40
+            out = _at_gap(gap, speed)
+            out = EngineOutput(out.waypoints, out.lead_pose, out.lead_speed_mps, cells)
+            accels.append(agent._guard(cruise, out, v=v, t_s=t).accel_mps2)
+            urgent.append(agent._urgent)
+        return accels, urgent
+
+    def first(accels):
+        return next(k for k, a in enumerate(accels) if a < -1.0)
+
+    held, urgent_held = run(0.0)
+    loomed, urgent_loomed = run(0.3)
+    assert first(loomed) < first(held) and urgent_loomed[first(loomed)] and not urgent_held[first(held)]
+    # the growth only waives the hold: a lead that does not fall is braked for as without it ...
+    assert run(0.3, falls=False) == run(0.0, falls=False)
+    # ... and a falling lead whose mask holds still waits for the hold
+    assert run(0.3, grows=False) == run(0.0, grows=False)
+    # the slope is the looming rate, 2 x the closing speed over the gap: 0 while the gap holds, 4 / 7.4
+    # per s at 1.5 s (its window 1.1-1.5 s, where the gap closes from 7.8 to 7.0 m); the trace records it
+    agent = _agent(tiny_config, lead_loom_per_s=0.3)
+    agent._ground_x = None
+    for k in range(31):
+        t = 0.05 * k
+        gap = 8.0 - 2.0 * max(t - 1.0, 0.0)
+        out = _at_gap(gap, v)
+        agent._guard(cruise, EngineOutput(out.waypoints, out.lead_pose, v, round(40 * (8.0 / gap) ** 2)), v=v, t_s=t)
+        if k == 20:
+            assert agent._mask_growth == pytest.approx(0.0, abs=1e-9)
+    assert agent._mask_growth == pytest.approx(4.0 / 7.4, abs=0.05)
+    assert agent.supervisor_state()["mask_growth_per_s"] == agent._mask_growth
+
+
 def test_while_the_velocity_head_warms_up_the_lead_is_taken_as_fast_as_the_car(tiny_config):
     from dataclasses import replace
 

@@ -250,6 +250,17 @@ class SupervisorConfig:
     # lead at a steady 4 m/s fell from 3.8 to 2.9 m/s in 0.25 s while its gap held (its rate -0.07 m/s), the
     # test fired, and the car braked at -3.6 m/s^2 and fell 5.6 m behind d* (seed 2, session 29); behind the
     # lead braking from 5 m/s the rate was -0.52 to -0.90 m/s when the line passed -2.5 to -4.3. 0: off
+    lead_loom_per_s: float = 0.0  # >0: the hard test also passes, whatever lead_hard_brake_mps2 says, for a
+    # lead whose network speed falls faster than lead_brake_mps2 (and gap closes, the same gate) while its
+    # mask grows faster than this: the slope (1/s) of ln(lifted mask cells) on a line over
+    # lead_brake_window_s. A lead closing at c m/s from d m grows its image at 2c/d per second (looming),
+    # seen in the mask before the network's speed has fallen: behind a lead braking from 5 m/s at 14.9 s
+    # the slope passed 0.8 at 15.50 s and the speed line -2 at 15.55, while the hard test fired at
+    # 15.65, where each 0.05 s costs the car 0.25 m of the gap it stops at (brake_5 seed 0, session 33's
+    # replay). The mask grows as fast behind a lead that slows gently while the car closes in (the
+    # route's stops, 0.84-0.89 at 1.4 m/s of closing from 5.5 m), so the growth alone does not tell a
+    # hard brake: it only waives the hold for a lead that already falls. The last slope is kept through a
+    # step without cells. 0: off
     lead_slowing_mps2: float = 0.0  # >0: a second, slower test of the same kind: a lead whose network speed
     # falls faster than this on a line over lead_slowing_window_s (for lead_brake_hold_s) is taken to keep
     # slowing so. A lead that slows gently to a stop (1.2 m/s^2 at the route's stops) hardly ever crossed
@@ -419,6 +430,8 @@ class E2EAgent:
         self._net_gaps: list[tuple[float, float, float]] = []  # (t_s, the network's gap, 1) over the rate window
         self._lead_speeds: list[tuple[float, float, float]] = []  # (t_s, the network's lead speed, 1)
         self._lead_speeds_slow: list[tuple[float, float, float]] = []  # the same, for lead_slowing_mps2
+        self._log_cells: list[tuple[float, float, float]] = []  # (t_s, ln lifted mask cells, 1), lead_loom_per_s
+        self._mask_growth: float | None = None  # their line's slope (1/s), the last one measured
         self._braking_since: float | None = None  # when the lead's speed line began to fall fast
         self._trail_stretch = 1.0  # gap_on_trail's stretch of the network's distance this step
         self._trail_jumped_since: float | None = None  # trail_gate_m: since when positions are left out
@@ -480,8 +493,8 @@ class E2EAgent:
     def supervisor_state(self) -> dict:
         """What the supervisor held after the last step (for traces): the mask's largest blob (cells, and
         its ``(row, col)`` that meets the road nearest), the gap it used and the geometric one (m, None
-        where there was none this step), the geometric range's rate (m/s, negative: closing), its two
-        latches, and the command it gave."""
+        where there was none this step), the geometric range's rate (m/s, negative: closing), the mask's
+        growth (1/s, with ``lead_loom_per_s``), its two latches, and the command it gave."""
         out = self.last_output
         geo = self._geo_of[2] if self._geo_of[0] is out and out is not None else None
         blob = largest_blob(out.keep) if out is not None and out.keep is not None else None
@@ -489,6 +502,7 @@ class E2EAgent:
         return {"blob_cells": 0 if blob is None else int(blob.sum()),
                 "blob_cell": None if cell is None else [int(c) for c in cell],
                 "gap_used_m": self.last_gap_m, "geometric_gap_m": geo, "range_rate_mps": self._range_rate,
+                "mask_growth_per_s": self._mask_growth,
                 "lost_close": self._lost_close, "standing_close": self._standing_close,
                 "accel_mps2": self.last_cmd.accel_mps2, "steer_rad": self.last_cmd.steer_rad}
 
@@ -681,6 +695,7 @@ class E2EAgent:
         gap_mean, lead_mean = (float(m) for m in recent[:, :2].mean(axis=0))
         steady = self.sup.lead_steady_lateral_m > 0 and float(recent[:, 2].std()) <= self.sup.lead_steady_lateral_m
         lead_a, slow_a = self._lead_speed_lines(lead_v, t_s)
+        self._measure_mask_growth(out.mask_cells, t_s)
         starting = self.sup.lead_start_mps2 > 0 and slow_a is not None and slow_a > self.sup.lead_start_mps2
         plan = a = self._blend_policy(cmd.accel_mps2, gap_mean, lead_mean, v, net_gap_rate, slow_a) + \
             self._gap_integral(gap_mean, v)
@@ -831,18 +846,29 @@ class E2EAgent:
                                                             self.sup.lead_slowing_window_s)
         return lead_a, slow_a
 
+    def _measure_mask_growth(self, cells: int, t_s: float) -> None:
+        """With ``lead_loom_per_s``: the slope (1/s) of ln(lifted mask ``cells``) on a line over
+        ``lead_brake_window_s`` into ``_mask_growth`` (None while the window is not half full); a step
+        without cells keeps the last one."""
+        if self.sup.lead_loom_per_s > 0 and cells > 0:
+            self._log_cells, self._mask_growth = _windowed_rate(self._log_cells, t_s, math.log(cells),
+                                                                self.sup.lead_brake_window_s)
+
     def _stop_behind(self, gap: float, lead_v: float, lead_mean_mps: float, v: float, t_s: float,
                      steady: bool, lead_a: float | None, slow_a: float | None) -> float:
         """The deceleration that stops the car ``lead_stop_margin_m`` behind where a braking lead will
         stand (its network speed ``lead_v`` has fallen faster than ``lead_brake_mps2``, or on the longer
         line faster than ``lead_slowing_mps2``, for ``lead_brake_hold_s`` — at once when faster than
-        ``lead_hard_brake_mps2``, which also marks the step urgent — and keeps falling so) or behind a
+        ``lead_hard_brake_mps2`` or, falling, its mask grows faster than ``lead_loom_per_s``, which also
+        marks the step urgent — and keeps falling so) or behind a
         standing lead (its averaged speed below ``lead_standing_mps``); +inf when neither, or when it is
         gentler than 1 m/s^2.
         ``steady``: the lead's pose holds still, and the braking distance is not kept to
         ``lead_stop_room_share`` of the way. ``lead_a``, ``slow_a``: from :meth:`_lead_speed_lines`."""
         falling = lead_a is not None and lead_a < -self.sup.lead_brake_mps2
         hard = falling and self.sup.lead_hard_brake_mps2 > 0 and lead_a < -self.sup.lead_hard_brake_mps2
+        if falling and not hard and self.sup.lead_loom_per_s > 0 and self._mask_growth is not None:
+            hard = self._mask_growth > self.sup.lead_loom_per_s
         closing_min = self.sup.lead_hard_brake_closing_mps
         if hard and closing_min > 0:
             hard = self._net_gap_rate is not None and self._net_gap_rate < -closing_min
