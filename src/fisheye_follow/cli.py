@@ -7,6 +7,7 @@ exit with status 2.
 from __future__ import annotations
 
 import argparse
+import functools
 import math
 import sys
 from pathlib import Path
@@ -223,8 +224,11 @@ def _cmd_evaluate(args) -> int:
     changes = supervisor_changes(sup) if sup is not None and sup.enabled else {}
     if changes:  # runs with the default supervisor keep their old identity
         identity["supervisor_config"] = changes
-    result = evaluate(lambda: make_agent(args.agent, args.checkpoint, sup, args.backend, onnx_dir),
-                      scenarios, args.seeds, args.out, video_s=args.video_s, identity=identity, resume=args.resume)
+    if args.workers < 1:
+        raise FisheyeFollowError(f"--workers must be at least 1, got {args.workers}")
+    result = evaluate(functools.partial(make_agent, args.agent, args.checkpoint, sup, args.backend, onnx_dir),
+                      scenarios, args.seeds, args.out, video_s=args.video_s, identity=identity, resume=args.resume,
+                      workers=args.workers, worker_threads=args.threads or 1)
     print((Path(args.out) / "tables.md").read_text())
     print(f"results: {Path(args.out) / 'results.json'}")
     return 0 if all(r["collision"] is None for r in result["runs"]) else 1
@@ -516,6 +520,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--video-s", type=float, default=20.0, help="seconds of video per scenario (seed 0); 0: none")
     p.add_argument("--resume", action="store_true",
                    help="skip the episodes already in --out/runs for the same agent, checkpoint and options")
+    p.add_argument("--workers", type=int, default=1,
+                   help="run the episodes in this many processes at once, each on --threads threads (default 1); "
+                        "the same runs as one process, only the response times move with the load")
     _add_backend_args(p)
     p.set_defaults(func=_cmd_evaluate)
 

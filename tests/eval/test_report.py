@@ -114,8 +114,32 @@ def test_the_evaluate_command_passes_its_options_to_the_runner(monkeypatch, tmp_
     finally:
         torch.set_num_threads(threads)
     assert seen == {"scenarios": ["u_turn"], "seeds": 2, "agent": "expert", "video_s": 0.0, "resume": False,
-                    "identity": {"agent": "expert", "checkpoint": "shipped", "supervisor": True, "backend": "torch"}}
+                    "identity": {"agent": "expert", "checkpoint": "shipped", "supervisor": True, "backend": "torch"},
+                    "workers": 1, "worker_threads": 1}
+    assert main(["evaluate", "--agent", "expert", "--scenarios", "u_turn", "--workers", "3", "--threads", "2",
+                 "--out", str(tmp_path / "g")]) == 0
+    torch.set_num_threads(threads)
+    assert (seen["workers"], seen["worker_threads"]) == (3, 2)
     assert main(["evaluate", "--agent", "expert", "--threads", "0", "--out", str(tmp_path / "f")]) == 2
+    assert main(["evaluate", "--agent", "expert", "--workers", "0", "--out", str(tmp_path / "f")]) == 2
+
+
+def test_episodes_in_worker_processes_are_the_runs_of_one_process(tmp_path):
+    from fisheye_follow.agents.expert import ExpertAgent
+    from fisheye_follow.eval.benchmark import evaluate
+
+    me = {"agent": "expert", "checkpoint": "none"}
+    kw = dict(progress=False, plots=False, identity=me)
+    one = evaluate(ExpertAgent, ["brake_3.5", "brake_5"], 1, tmp_path / "one", **kw)
+    two = evaluate(ExpertAgent, ["brake_3.5", "brake_5"], 1, tmp_path / "two", workers=2, **kw)
+
+    def without_times(runs):
+        return [{k: v for k, v in r.items() if not k.startswith("rt_")} for r in runs]
+
+    assert [r["scenario"] for r in two["runs"]] == ["brake_3.5", "brake_5"]
+    assert without_times(two["runs"]) == without_times(one["runs"])
+    with pytest.raises(ValueError, match="identity"):
+        evaluate(ExpertAgent, ["brake_5"], 2, tmp_path / "three", progress=False, plots=False, workers=2)
 
 
 def test_runs_are_kept_per_episode_merged_by_identity_and_resumed(tmp_path):

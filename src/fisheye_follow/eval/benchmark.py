@@ -84,7 +84,8 @@ def _check_ablation(name: str, model_cfg, checkpoint) -> None:
 
 
 def evaluate(agent_factory, scenarios, seeds: int, out_dir, progress: bool = True, plots: bool = True,
-             video_s: float = 20.0, identity: dict | None = None, resume: bool = False) -> dict:
+             video_s: float = 20.0, identity: dict | None = None, resume: bool = False, workers: int = 1,
+             worker_threads: int = 1) -> dict:
     """Run ``agent_factory()`` on every scenario and seed; write results.json, tables.md, the
     pictures and videos of seed 0 (``video_s`` seconds each; 0 for none) and index.html.
 
@@ -95,46 +96,48 @@ def evaluate(agent_factory, scenarios, seeds: int, out_dir, progress: bool = Tru
     stopped; and the tables gather every run file of that identity in the directory, so several
     processes can share one suite (each with its own ``scenarios``) and the last one to finish
     writes the whole table.
+
+    ``workers`` > 1 runs the episodes in that many processes at once (spawned; each builds a fresh
+    agent per episode, as one process does, on ``worker_threads`` PyTorch and onnxruntime threads), so
+    ``agent_factory`` must pickle (a class, or a ``functools.partial`` of :func:`make_agent`) and the
+    ``identity`` be given. Every episode is the same run as in one process: only the response times
+    differ, with the load.
     """
     from tqdm import tqdm
 
-    from ..viz.episode_video import EpisodeVideo
     from .report import write_report
 
     out = Path(out_dir)
     (out / "runs").mkdir(parents=True, exist_ok=True)
     if resume and not identity:
         raise ValueError("resume needs the agent's identity (which runs in the directory are its own)")
+    if workers > 1 and not identity:
+        raise ValueError("workers need the agent's identity (the run files they write are named by it)")
     ident = dict(identity or {})  # without one: the name of the first agent built
     agent_name = ident.get("agent")
     with tqdm(total=len(scenarios) * seeds, unit="episode", desc="evaluate", disable=not progress) as bar:
+        todo = []
         for name in scenarios:
             for seed in range(seeds):
-                if resume:
-                    run_file = _run_file(out, name, seed, ident)
-                    if run_file.is_file() and json.loads(run_file.read_text()).get("identity") == ident:
-                        bar.update(1)
-                        continue
-                agent = agent_factory()
-                agent_name = agent.name
-                ident = ident or {"agent": agent.name}
-                video = None
-                if plots and seed == 0 and video_s > 0:
-                    video = EpisodeVideo(out / f"{name}.mp4", agent, max_s=video_s)
-                res = run_episode(agent, name, seed, render=True if video else None, frame_callback=video,
-                                  progress=False)
-                if video:
-                    video.close()
-                entry = {"scenario": name, "seed": seed, **res.metrics.as_dict(),
-                         "rt_median_ms": float(np.median(res.response_time_s) * 1e3),
-                         "rt_p99_ms": float(np.percentile(res.response_time_s, 99) * 1e3)}
-                if hasattr(agent, "interventions"):
-                    entry["supervisor"] = dict(agent.interventions)
-                _write_atomic(_run_file(out, name, seed, ident), json.dumps({**entry, "identity": ident}, indent=2,
-                                                                         default=float))
-                if plots and seed == 0:
-                    plot_trajectories(res, out / f"{name}_trajectory.png")
-                    plot_time_series(res, out / f"{name}_errors.png")
+                run_file = _run_file(out, name, seed, ident)
+                if resume and run_file.is_file() and json.loads(run_file.read_text()).get("identity") == ident:
+                    bar.update(1)
+                else:
+                    todo.append((name, seed))
+        if workers > 1 and len(todo) > 1:
+            import multiprocessing as mp
+            from concurrent.futures import ProcessPoolExecutor, as_completed
+
+            with ProcessPoolExecutor(min(workers, len(todo)), mp_context=mp.get_context("spawn"),
+                                     initializer=_init_worker, initargs=(worker_threads,)) as pool:
+                jobs = [pool.submit(_run_one, agent_factory, out, name, seed, ident, plots, video_s)
+                        for name, seed in todo]
+                for job in as_completed(jobs):
+                    agent_name = job.result()[0]
+                    bar.update(1)
+        else:
+            for name, seed in todo:
+                agent_name, ident = _run_one(agent_factory, out, name, seed, ident, plots, video_s)
                 bar.update(1)
     runs = _gather_runs(out, ident)
     summary = summarise(runs)
@@ -146,6 +149,40 @@ def evaluate(agent_factory, scenarios, seeds: int, out_dir, progress: bool = Tru
     if plots:
         write_report(out)
     return result
+
+
+def _init_worker(threads: int) -> None:
+    """A spawned evaluation worker: PyTorch's threads (onnxruntime's follow them, see ``OrtBackend``)."""
+    import torch
+
+    torch.set_num_threads(threads)
+
+
+def _run_one(agent_factory, out: Path, name: str, seed: int, ident: dict, plots: bool,
+             video_s: float) -> tuple[str, dict]:
+    """One episode with a fresh agent: its run file (and seed 0's pictures and video) under ``out``;
+    returns the agent's name and the identity it was filed under (``ident``, or the agent's name
+    when that is empty)."""
+    from ..viz.episode_video import EpisodeVideo
+
+    agent = agent_factory()
+    ident = ident or {"agent": agent.name}
+    video = None
+    if plots and seed == 0 and video_s > 0:
+        video = EpisodeVideo(out / f"{name}.mp4", agent, max_s=video_s)
+    res = run_episode(agent, name, seed, render=True if video else None, frame_callback=video, progress=False)
+    if video:
+        video.close()
+    entry = {"scenario": name, "seed": seed, **res.metrics.as_dict(),
+             "rt_median_ms": float(np.median(res.response_time_s) * 1e3),
+             "rt_p99_ms": float(np.percentile(res.response_time_s, 99) * 1e3)}
+    if hasattr(agent, "interventions"):
+        entry["supervisor"] = dict(agent.interventions)
+    _write_atomic(_run_file(out, name, seed, ident), json.dumps({**entry, "identity": ident}, indent=2, default=float))
+    if plots and seed == 0:
+        plot_trajectories(res, out / f"{name}_trajectory.png")
+        plot_time_series(res, out / f"{name}_errors.png")
+    return agent.name, ident
 
 
 def _run_file(out: Path, scenario: str, seed: int, ident: dict) -> Path:
