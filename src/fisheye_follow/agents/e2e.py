@@ -260,7 +260,11 @@ class SupervisorConfig:
     # replay). The mask grows as fast behind a lead that slows gently while the car closes in (the
     # route's stops, 0.84-0.89 at 1.4 m/s of closing from 5.5 m), so the growth alone does not tell a
     # hard brake: it only waives the hold for a lead that already falls. The last slope is kept through a
-    # step without cells. 0: off
+    # step without cells. At 0.6 over near_range_rate.yaml the car stopped 3.00 m behind the lead braking
+    # from 5 m/s (PBD over seeds 0-2; 2.88 without), but it also braked at once, and jerked, into the
+    # route's stops, where the network's line of the slowing lead passes -2 too: 4.1 jerk events/km on the
+    # route (3.0; route seed 1 at 64.2 s; at 0.4, seed 0 at 65.35 and 230.25 s, a step from -1.8 to -4.8
+    # m/s^2). Not shipped (session 33). 0: off
     lead_slowing_mps2: float = 0.0  # >0: a second, slower test of the same kind: a lead whose network speed
     # falls faster than this on a line over lead_slowing_window_s (for lead_brake_hold_s) is taken to keep
     # slowing so. A lead that slows gently to a stop (1.2 m/s^2 at the route's stops) hardly ever crossed
