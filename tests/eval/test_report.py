@@ -180,3 +180,12 @@ def test_tables_say_over_how_many_runs_each_mean_is():
     assert s["brake_5"]["pbd_m"] == 2.5  # the mean over the runs that stopped without a collision
     md = tables_markdown({"e2e": s})
     assert "| e2e | brake_5 | 30.0 / 40.0 | 10.0 | 3.00 | 2.50 | 1 / 3 |" in md
+
+
+def test_an_episode_that_fails_in_a_worker_fails_the_evaluation(tmp_path):
+    from fisheye_follow.agents.expert import ExpertAgent
+    from fisheye_follow.eval.benchmark import evaluate
+
+    with pytest.raises(Exception, match="unknown scenario"):  # raised in the worker, re-raised here
+        evaluate(ExpertAgent, ["brake_3.5", "no_such_scenario"], 1, tmp_path, progress=False, plots=False,
+                 identity={"agent": "expert", "checkpoint": "none"}, workers=2)

@@ -132,9 +132,14 @@ def evaluate(agent_factory, scenarios, seeds: int, out_dir, progress: bool = Tru
                                      initializer=_init_worker, initargs=(worker_threads,)) as pool:
                 jobs = [pool.submit(_run_one, agent_factory, out, name, seed, ident, plots, video_s)
                         for name, seed in todo]
-                for job in as_completed(jobs):
-                    agent_name = job.result()[0]
-                    bar.update(1)
+                try:
+                    for job in as_completed(jobs):
+                        agent_name = job.result()[0]
+                        bar.update(1)
+                except BaseException:  # a failed episode: the ones not started are not run
+                    for job in jobs:
+                        job.cancel()
+                    raise
         else:
             for name, seed in todo:
                 agent_name, ident = _run_one(agent_factory, out, name, seed, ident, plots, video_s)
