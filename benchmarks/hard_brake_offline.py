@@ -8,8 +8,8 @@ replayed for other thresholds without driving again. What it cannot show: the ru
 the first step where the test's answer changes (the car brakes, and the estimates that follow are
 of another run), so each count is of the recorded run's steps. With ``--loom`` the test also fires,
 for each growth given, where ``lead_loom_per_s`` would: the speed line below ``-lead_brake_mps2``
-(the shipped settings' 2 m/s^2 unless ``--lead-brake`` says) while the slope of ln(mask cells) on a line over
-the same window is above the growth (1/s); the closing gate applies to both.
+(the shipped settings' 2 m/s^2 unless ``--lead-brake`` says) while the slope of ln(mask cells) on a
+line over the same window is above the growth (1/s); the closing gate applies to both.
 
     .venv/bin/python benchmarks/hard_brake_offline.py out/s31_trace_R_brake_5_0.json \\
         out/s32_trace_route0.json --thresholds 2.25 2.5 3.0 --closing 0.5 1.0
