@@ -213,6 +213,8 @@ def _cmd_evaluate(args) -> int:
 
     if args.suite not in SUITES:
         raise FisheyeFollowError(f"unknown suite {args.suite!r}; known: {sorted(SUITES)}")
+    if args.workers < 1:
+        raise FisheyeFollowError(f"--workers must be at least 1, got {args.workers}")
     scenarios = args.scenarios or SUITES[args.suite]
     _set_threads(args)
     onnx_dir = _onnx_dir(args, args.agent)
@@ -224,8 +226,6 @@ def _cmd_evaluate(args) -> int:
     changes = supervisor_changes(sup) if sup is not None and sup.enabled else {}
     if changes:  # runs with the default supervisor keep their old identity
         identity["supervisor_config"] = changes
-    if args.workers < 1:
-        raise FisheyeFollowError(f"--workers must be at least 1, got {args.workers}")
     result = evaluate(functools.partial(make_agent, args.agent, args.checkpoint, sup, args.backend, onnx_dir),
                       scenarios, args.seeds, args.out, video_s=args.video_s, identity=identity, resume=args.resume,
                       workers=args.workers, worker_threads=args.threads or 1)
