@@ -8,7 +8,8 @@ Latency (one run, the pipelines interleaved frame by frame in a rotating order, 
 3. the same on onnxruntime (the ``fisheye-follow export`` graphs, exported here into a temporary
    directory; their parity with PyTorch is printed);
 4. the naive pipeline: every step re-encodes the current frame, the N sampled history frames and the
-   velocity partner (one batch of N + 2 images), then fuses and plans (PyTorch fp32);
+   velocity partner (and the velocity head's extra frames, for a network with ``velocity_extra_s``;
+   one batch of N + 2 images or more), then fuses and plans (PyTorch fp32);
 5. one backbone forward alone (EfficientNet + fusion convs, fp32 and bf16): the floor.
 
 Memory: the fp32 engine over a long simulated drive (36,000 steps = 30 min at 20 Hz; ``--quick``
@@ -89,6 +90,7 @@ class NaivePipeline:
         self.net = net
         m = net.cfg
         self.k_velocity = max(0, int(round(m.velocity_interval_s / FRAME_DT_S)))
+        self.k_extra = [max(0, int(round(s / FRAME_DT_S))) for s in m.velocity_extra_s]
         self.sampler = make_sampler(m.sampler, m.n_history, m.sampler_sigma_m,
                                     max(1, int(round(m.fixed_interval_s / FRAME_DT_S))))
         self.images, self.odom, self.fid = {}, {}, -1
@@ -101,15 +103,16 @@ class NaivePipeline:
         self.images[fid], self.odom[fid] = network_input(img, self.net.cfg.image_size), pose
         lead = self.lead_xy_odom if self.lead_xy_odom is not None else np.array([pose[0] + 8.0, pose[1]])
         ids = [i if i in self.images else fid for i in self.sampler.update(fid, lead, self.lead_distance).frame_ids]
-        vel = max(fid - self.k_velocity, min(self.images))
-        order = sorted(set(ids) | {vel, fid})
+        vel, *extra = [max(fid - k, min(self.images)) for k in (self.k_velocity, *self.k_extra)]
+        order = sorted(set(ids) | {vel, fid, *extra})
         bev = self.net.encode_frame(torch.cat([self.images[i] for i in order]))["bev"]
         at = {i: bev[j:j + 1] for j, i in enumerate(order)}
         rel = lambda i: torch.tensor([relative_pose(pose, self.odom[i])], dtype=torch.float32)  # noqa: E731
         motion = torch.tensor([EGO_MOTION], dtype=torch.float32) if self.net.cfg.planner_ego_motion else None
-        out = self.net.fuse_and_plan(at[fid], [at[i] for i in ids], [rel(i) for i in ids], at[vel], rel(vel), motion)
+        out = self.net.fuse_and_plan(at[fid], [at[i] for i in ids], [rel(i) for i in ids], at[vel], rel(vel), motion,
+                                     [at[i] for i in extra], [rel(i) for i in extra])
         keep = {q.frame_id for q in getattr(self.sampler, "queue", [])} | set(ids) | set(
-            range(fid - self.k_velocity, fid + 1))
+            range(fid - max([self.k_velocity, *self.k_extra]), fid + 1))
         for i in [i for i in self.images if i not in keep]:
             del self.images[i], self.odom[i]
         return out

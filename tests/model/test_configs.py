@@ -35,6 +35,10 @@ def test_config_errors_are_clear(tmp_path):
     with pytest.raises(FisheyeFollowError, match="freeze_bn_stats .* needs train.init_from"):
         config_from_dict({"train": {"freeze_bn_stats": True}})
     assert config_from_dict({"train": {"freeze_bn_stats": True, "init_from": "a.pt"}}).train.freeze_bn_stats
+    for bad in ([0.0], [0.2, 0.2], [0.5]):  # not after the current frame, twice, the head's own interval
+        with pytest.raises(FisheyeFollowError, match="velocity_extra_s"):
+            config_from_dict({"model": {"velocity_extra_s": bad}})
+    assert config_from_dict({"model": {"velocity_extra_s": [0.2, 0.8]}}).model.velocity_extra_s == (0.2, 0.8)
 
 
 # what each fine-tuned ablation may change with respect to the control run of the same recipe

@@ -145,6 +145,32 @@ def test_ego_motion_input_starts_neutral_and_then_steers_the_plan(tiny_config):
         net.fuse_and_plan(*args)
 
 
+def test_a_velocity_head_on_more_frames_reads_each_of_them(tiny_config):
+    torch.manual_seed(0)
+    m = replace(tiny_config().model, velocity_extra_s=(0.2, 0.8))
+    net = FollowNet(m, default_rig()).eval()
+    b, shape = 2, (m.bev_channels, net.grid.nx, net.grid.ny)
+    bevs = [torch.rand(b, *shape) for _ in range(7)]  # current, 3 history, velocity, 2 extra
+    rels = [torch.tensor([[-1.0 * k, 0.1 * k, 0.05 * k]]).repeat(b, 1) for k in range(1, 7)]
+    args = (bevs[0], bevs[1:4], rels[:3], bevs[4], rels[3], None)
+    out = net.fuse_and_plan(*args, bevs[5:], rels[4:])
+    assert out["speed"].shape == (b,)
+    for i in range(2):  # each extra frame moves the speed, and nothing else
+        moved = list(bevs[5:])
+        moved[i] = torch.rand(b, *shape)
+        other = net.fuse_and_plan(*args, moved, rels[4:])
+        assert (other["speed"] - out["speed"]).abs().min() > 0
+        torch.testing.assert_close(other["waypoints"], out["waypoints"])
+    with pytest.raises(ValueError, match="reads 2 more past frames, got 1"):
+        net.fuse_and_plan(*args, bevs[5:6], rels[4:5])
+    net.train()  # the per-frame path gives the same numbers with the BatchNorm statistics fixed
+    for mod in net.modules():
+        if isinstance(mod, torch.nn.BatchNorm2d):
+            mod.eval()
+    torch.testing.assert_close(net.fuse_and_plan(*args, bevs[5:], rels[4:])["speed"], out["speed"], rtol=1e-5,
+                               atol=1e-6)
+
+
 def test_eval_mode_batches_the_frame_embeddings_with_the_same_result(make):
     """Eval mode warps and embeds all history frames in one batch; per-frame calls give the same numbers."""
     net, m = make()

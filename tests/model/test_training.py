@@ -11,10 +11,12 @@ import numpy as np
 import pytest
 import torch
 
+from fisheye_follow.camera import default_rig
 from fisheye_follow.errors import FisheyeFollowError
 from fisheye_follow.model.open_loop import (BEARING_ROWS, GAP_BINS_M, bearing_bin, gap_bin, mask_failures,
                                             open_loop_metrics)
-from fisheye_follow.model.train import load_checkpoint, train
+from fisheye_follow.model.network import FollowNet
+from fisheye_follow.model.train import forward_batch, load_checkpoint, train
 from fisheye_follow.model.train_data import ClipTrainingSet, collate_clips
 
 
@@ -30,6 +32,23 @@ def test_clip_items_share_images_between_samples(tiny_dataset, tiny_config):
     assert batch["current_idx"].max() < batch["images"].shape[0]
     # the last pose label is the current frame's lead pose in its own frame: ahead of the ego
     assert (batch["lead_poses"][:, -1, 0] > 2.0).all()
+
+
+def test_clips_carry_the_velocity_heads_extra_frames(tiny_dataset, tiny_config):
+    cfg = tiny_config()
+    cfg = replace(cfg, model=replace(cfg.model, velocity_extra_s=(0.2, 0.8)))
+    data = ClipTrainingSet(tiny_dataset, cfg, "train")
+    ep = data.episodes[0]
+    assert ep.dt_s == pytest.approx(0.1)
+    assert [ep.velocity_extra[k] for k in (0, 5, 12)] == [(0, 0), (3, 0), (10, 4)]  # clamped at the first frame
+    item = data[1]
+    m = item["current_idx"].numel()
+    assert item["velocity_extra_idx"].shape == (m, 2) and item["velocity_extra_rel"].shape == (m, 2, 3)
+    batch = collate_clips([data[0], data[1]])
+    assert batch["velocity_extra_idx"].max() < batch["images"].shape[0]
+    net = FollowNet(cfg.model, default_rig())
+    loss, terms, out, _ = forward_batch(net, batch, cfg, use_gt_mask=True)
+    assert out["speed"].shape == (batch["current_idx"].numel(),) and torch.isfinite(loss)
 
 
 def test_tiny_overfit_reduces_the_loss(tiny_dataset, tiny_config, tmp_path):

@@ -57,6 +57,33 @@ def test_streaming_equals_the_batch_model(net):
     np.testing.assert_allclose(out.lead_pose, ref["poses"][0, -1].numpy(), atol=1e-4)
 
 
+def test_a_velocity_head_on_more_frames_gets_each_of_them_from_the_cache():
+    torch.manual_seed(0)
+    net = FollowNet(config_from_dict({"model": {**TINY, "velocity_extra_s": [0.2, 0.8]}}).model, default_rig()).eval()
+    eng = StreamingEngine(net)
+    assert eng.k_velocity_extra == [4, 16] and eng.k_keep == 16
+    imgs, poses, spans = [], [], []
+    for img, t, pose in frames(24):
+        out = eng.step(img, t, pose)
+        eng.lead_xy_odom, eng.lead_distance = np.array([pose[0] + 8.0, 0.0]), 8.0
+        imgs.append(img)
+        poses.append(pose)
+        spans.append(out.velocity_frames)
+    assert spans == list(range(17)) + [16] * 7  # back to the oldest frame the head reads
+    x = torch.from_numpy(np.stack(imgs)).permute(0, 3, 1, 2).float() / 255
+    with torch.no_grad():
+        bev = net.encode_frame(x)["bev"]
+        from fisheye_follow.sim.odometry import relative_pose
+
+        rel = lambda i: torch.tensor([relative_pose(poses[-1], poses[i])], dtype=torch.float32)  # noqa: E731
+        last = len(imgs) - 1
+        past = [last - k for k in (eng.k_velocity, 4, 16)]
+        ref = net.fuse_and_plan(bev[-1:], [bev[i:i + 1] for i in out.history_ids], [rel(i) for i in out.history_ids],
+                                bev[past[0]:past[0] + 1], rel(past[0]), None,
+                                [bev[i:i + 1] for i in past[1:]], [rel(i) for i in past[1:]])
+    assert out.lead_speed_mps == pytest.approx(float(ref["speed"][0]), abs=1e-4)
+
+
 def test_the_velocity_pair_spans_the_frames_seen_until_the_whole_interval(net):
     eng = StreamingEngine(net)
     spans = [eng.step(img, t, pose).velocity_frames for img, t, pose in frames(eng.k_velocity + 5)]

@@ -146,6 +146,21 @@ def test_perception_only_single_frame_network_exports(tmp_path):
         np.testing.assert_allclose(b.lead_pose, a.lead_pose, atol=1e-4)
 
 
+def test_a_velocity_head_on_more_frames_exports(tmp_path):
+    net = make_net(velocity_extra_s=[0.2, 0.8])
+    report = export_onnx(net, tmp_path, frames=list(frames(20)), lead_ahead_m=LEAD_AHEAD_M)
+    assert report["ok"], report["parity"]
+    assert report["inputs"]["fusion_planner"] == ["bev_current", "bev_history", "history_rel", "bev_velocity",
+                                                  "velocity_rel", "bev_velocity_extra", "velocity_extra_rel"]
+    eng, ref = StreamingEngine(OrtBackend(tmp_path, threads=1)), StreamingEngine(net)
+    for img, t, pose in frames(20):
+        a, b = ref.step(img, t, pose), eng.step(img, t, pose)
+        stand_in_lead(ref, pose)
+        stand_in_lead(eng, pose)
+        assert b.lead_speed_mps == pytest.approx(a.lead_speed_mps, abs=1e-4)
+        np.testing.assert_allclose(b.waypoints, a.waypoints, atol=1e-4)
+
+
 def test_cli_errors(tmp_path, capsys):
     assert main(["export", "--checkpoint", str(tmp_path / "nope.pt"), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err

@@ -624,7 +624,7 @@ class E2EAgent:
     def _lead_speed(self, out: EngineOutput, v: float) -> float:
         """The network's lead speed (m/s, at least 0); the ego's ``v`` while the velocity head warms up
         (``speed_warmup``)."""
-        if self.sup.speed_warmup and out.velocity_frames < self.engine.k_velocity:
+        if self.sup.speed_warmup and out.velocity_frames < self.engine.k_keep:
             return v
         return max(float(out.lead_speed_mps), 0.0)
 

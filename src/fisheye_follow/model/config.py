@@ -38,6 +38,10 @@ class ModelConfig:
     sampler_sigma_m: float = 1.0
     fixed_interval_s: float = 0.5  # fixed-interval sampler and the velocity head's partner frame
     velocity_interval_s: float = 0.5
+    # more past frames the velocity head reads besides the one velocity_interval_s earlier (s before the
+    # current frame, in this order); empty: the paper's two frames. Several frames show the lead's
+    # acceleration as well as its speed (BENCHMARKS.md, "A velocity head on more frames")
+    velocity_extra_s: tuple[float, ...] = ()
     perception_only: bool = False  # the multi-stage baseline's first stage: no planning head
     planner_ego_motion: bool = False  # the planner also sees the odometry speed and yaw rate
 
@@ -127,6 +131,10 @@ def config_from_dict(data: dict, where: str = "config") -> Config:
                  train=_build(TrainConfig, data.get("train"), f"{where}:train"))
     if cfg.model.sampler not in ("dynamic", "fixed", "single"):
         raise FisheyeFollowError(f"{where}:model.sampler must be dynamic, fixed or single")
+    extra = cfg.model.velocity_extra_s
+    if any(not x > 0 for x in extra) or len(set(extra) | {cfg.model.velocity_interval_s}) != len(extra) + 1:
+        raise FisheyeFollowError(f"{where}:model.velocity_extra_s {list(extra)}: intervals must be > 0, distinct "
+                                 "and not velocity_interval_s")
     w, h = cfg.model.image_size
     if w % 32 or h % 32:
         raise FisheyeFollowError(f"{where}:model.image_size {w}x{h}: both must be multiples of 32")

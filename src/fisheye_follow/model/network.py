@@ -12,7 +12,8 @@ Per frame (:meth:`FollowNet.encode_frame`)::
 Over time (:meth:`FollowNet.fuse_and_plan`): N history BEVs, warped into the current ego frame with
 odometry, are encoded, run through a GRU (oldest first) with a pose head after every step (the lead's
 pose in each frame, in the current ego frame), then the current frame; the lead's speed comes from
-the current frame and one frame a fixed interval earlier; the planning head (MLP, then a GRU with a
+the current frame and one frame a fixed interval earlier (and, with ``velocity_extra_s``, more past
+frames at their own fixed intervals); the planning head (MLP, then a GRU with a
 128-d hidden state fed its own last waypoint, starting at (0, 0)) outputs 10 waypoint increments,
 summed into waypoints 0.3 s apart.
 
@@ -132,7 +133,7 @@ class FollowNet(nn.Module):
         self.bev_encoder = BevEncoder(cfg.bev_channels, cfg.frame_embedding, g.nx, g.ny)
         self.fusion = nn.GRUCell(cfg.frame_embedding, cfg.fusion_hidden)
         self.pose_head = mlp(cfg.fusion_hidden, 128, 3)  # lead (x, y, yaw) in the current ego frame
-        self.velocity_head = mlp(2 * cfg.frame_embedding, 128, 1)  # lead speed (m/s)
+        self.velocity_head = mlp((2 + len(cfg.velocity_extra_s)) * cfg.frame_embedding, 128, 1)  # lead speed (m/s)
         if not cfg.perception_only:
             self.plan_in = mlp(cfg.fusion_hidden, 256, cfg.planner_hidden)
             self.planner = nn.GRUCell(2, cfg.planner_hidden)
@@ -180,7 +181,9 @@ class FollowNet(nn.Module):
     # ------------------------------------------------------------------ over time
     def fuse_and_plan(self, bev_current: torch.Tensor, bev_history: list[torch.Tensor],
                       history_in_current: list[torch.Tensor], bev_velocity: torch.Tensor,
-                      velocity_in_current: torch.Tensor, ego_motion: torch.Tensor | None = None) -> dict:
+                      velocity_in_current: torch.Tensor, ego_motion: torch.Tensor | None = None,
+                      bev_velocity_extra: list[torch.Tensor] = (), velocity_extra_in_current: list[torch.Tensor] = ()
+                      ) -> dict:
         """Temporal fusion and planning for a batch of samples.
 
         Args:
@@ -191,14 +194,21 @@ class FollowNet(nn.Module):
             bev_velocity, velocity_in_current: the frame a fixed interval earlier, for the velocity head.
             ego_motion: ``(B, 2)`` odometry speed (m/s) and yaw rate (rad/s) of the current frame;
                 needed when ``cfg.planner_ego_motion``.
+            bev_velocity_extra, velocity_extra_in_current: one ``(B, C, NX, NY)`` and one ``(B, 3)`` per
+                interval of ``cfg.velocity_extra_s`` (that order): the velocity head's further past frames.
         Returns:
             ``poses (B, N + 1, 3)`` lead pose per frame (history oldest first, current last) in the
             current ego frame, ``speed (B,)`` lead speed, ``waypoints (B, K, 2)`` (absent for the
             perception-only network).
         """
         b = bev_current.shape[0]
-        hist, cur, vel_emb = self._frame_embeddings(bev_current, bev_history, history_in_current, bev_velocity,
-                                                    velocity_in_current)
+        if len(bev_velocity_extra) != len(self.cfg.velocity_extra_s) or \
+                len(velocity_extra_in_current) != len(bev_velocity_extra):
+            raise ValueError(f"this network's velocity head reads {len(self.cfg.velocity_extra_s)} more past frames, "
+                             f"got {len(bev_velocity_extra)} (and {len(velocity_extra_in_current)} poses)")
+        hist, cur, vel_emb = self._frame_embeddings(bev_current, bev_history, history_in_current,
+                                                    [bev_velocity, *bev_velocity_extra],
+                                                    [velocity_in_current, *velocity_extra_in_current])
         h = bev_current.new_zeros(b, self.cfg.fusion_hidden)
         poses = []
         for emb in hist:
@@ -206,7 +216,7 @@ class FollowNet(nn.Module):
             poses.append(self.pose_head(h))
         fused = self.fusion(cur, h)
         poses.append(self.pose_head(fused))
-        speed = self.velocity_head(torch.cat([cur, vel_emb], 1))[:, 0]
+        speed = self.velocity_head(torch.cat([cur, *vel_emb], 1))[:, 0]
         out = {"poses": torch.stack(poses, 1), "speed": speed, "fused": fused}
         if not self.cfg.perception_only:
             out["waypoints"] = self.plan(fused, ego_motion)
@@ -214,33 +224,38 @@ class FollowNet(nn.Module):
 
     def _frame_embeddings(self, bev_current, bev_history, history_in_current, bev_velocity, velocity_in_current):
         """Warp the past frames into the current one and embed every frame: ``(history embeddings
-        [N x (B, E)], current (B, E), velocity frame (B, E))``.
+        [N x (B, E)], current (B, E), velocity frames [V x (B, E)])``; ``bev_velocity`` and
+        ``velocity_in_current`` are lists of V frames and poses.
 
         In training each frame position is its own call (BatchNorm normalises over the batch of one
-        position). In eval mode BatchNorm is a fixed affine map, so all ``N + 2`` frames go through the
-        warp and the encoder as one batch: the same numbers in two calls instead of ``2N + 3`` (at
+        position). In eval mode BatchNorm is a fixed affine map, so all ``N + V + 1`` frames go through the
+        warp and the encoder as one batch: the same numbers in two calls instead of ``2N + 2V + 1`` (at
         batch 1 the small BEV convolutions cost little more than their dispatch).
         """
+        past, rels = list(bev_history) + list(bev_velocity), list(history_in_current) + list(velocity_in_current)
+        n = len(bev_history)
         if self.training:
-            hist = [self.bev_encoder(warp_bev(bev, rel, self.grid)) for bev, rel in zip(bev_history, history_in_current)]
-            cur = self.bev_encoder(bev_current)
-            return hist, cur, self.bev_encoder(warp_bev(bev_velocity, velocity_in_current, self.grid))
-        b, n = bev_current.shape[0], len(bev_history)
-        warped = warp_bev(torch.cat(list(bev_history) + [bev_velocity]),
-                          torch.cat(list(history_in_current) + [velocity_in_current]), self.grid)
+            emb = [self.bev_encoder(warp_bev(bev, rel, self.grid)) for bev, rel in zip(past, rels)]
+            return emb[:n], self.bev_encoder(bev_current), emb[n:]
+        b, m = bev_current.shape[0], len(past)
+        warped = warp_bev(torch.cat(past), torch.cat(rels), self.grid)
         emb = self.bev_encoder(torch.cat([warped, bev_current]))
-        return [emb[i * b:(i + 1) * b] for i in range(n)], emb[(n + 1) * b:], emb[n * b:(n + 1) * b]
+        chunks = [emb[i * b:(i + 1) * b] for i in range(m)]
+        return chunks[:n], emb[m * b:], chunks[n:]
 
     def forward(self, images, gt_mask, current_idx, history_idx, history_rel, velocity_idx, velocity_rel,
-                use_gt=None, ego_motion=None):
+                use_gt=None, ego_motion=None, velocity_extra_idx=None, velocity_extra_rel=None):
         """A training batch: encode ``images (U, 3, H, W)`` once, then fuse and plan each sample, whose
-        frames are given as indices into the encoded images (``history_idx (M, N)`` oldest first)."""
+        frames are given as indices into the encoded images (``history_idx (M, N)`` oldest first;
+        ``velocity_extra_idx (M, V)`` and ``velocity_extra_rel (M, V, 3)`` the frames of ``velocity_extra_s``)."""
         enc = self.encode_frame(images, gt_mask, use_gt)
         bev = enc["bev"]
         n = history_idx.shape[1]
+        v = 0 if velocity_extra_idx is None else velocity_extra_idx.shape[1]
         out = self.fuse_and_plan(bev[current_idx], [bev[history_idx[:, i]] for i in range(n)],
                                  [history_rel[:, i] for i in range(n)], bev[velocity_idx], velocity_rel,
-                                 ego_motion)
+                                 ego_motion, [bev[velocity_extra_idx[:, i]] for i in range(v)],
+                                 [velocity_extra_rel[:, i] for i in range(v)])
         return out, enc
 
     def plan(self, fused: torch.Tensor, ego_motion: torch.Tensor | None = None) -> torch.Tensor:

@@ -115,7 +115,8 @@ def forward_batch(net, batch: dict, cfg: Config, use_gt_mask, amp_dtype=None, st
         use_gt = (torch.rand(images.shape[0], generator=g) < p).to(device)
     with torch.autocast(device.type, dtype=amp_dtype or torch.float32, enabled=amp_dtype is not None):
         out, enc = net(images, gt_mask, batch["current_idx"], batch["history_idx"], batch["history_rel"],
-                       batch["velocity_idx"], batch["velocity_rel"], use_gt, batch.get("ego_motion"))
+                       batch["velocity_idx"], batch["velocity_rel"], use_gt, batch.get("ego_motion"),
+                       batch.get("velocity_extra_idx"), batch.get("velocity_extra_rel"))
     loss, terms = follow_loss(out, enc, batch, cfg, module.cell_valid)
     return loss, terms, out, enc
 

@@ -39,6 +39,7 @@ class _EpisodeIndex:
     dt_s: float
     history: list[tuple[int, ...]]  # per frame: N history frame ids, oldest first
     velocity_partner: list[int]
+    velocity_extra: list[tuple[int, ...]]  # per frame: the frames of ``velocity_extra_s`` (empty without)
     vectors: dict[str, np.ndarray]
 
 
@@ -85,7 +86,9 @@ class ClipTrainingSet(Dataset):
             lead_xy, dist = _noisy_lead_xy_odom(vec, cfg.train.lead_position_noise_m, rng)
             hist = [h.frame_ids for h in sample_episode(sampler, lead_xy, dist)]
             k_vel = max(0, int(round(m.velocity_interval_s / dt)))  # 0: the current frame itself
-            self.episodes.append(_EpisodeIndex(str(p), n, dt, hist, [max(0, k - k_vel) for k in range(n)], vec))
+            k_extra = [max(0, int(round(s / dt))) for s in m.velocity_extra_s]
+            self.episodes.append(_EpisodeIndex(str(p), n, dt, hist, [max(0, k - k_vel) for k in range(n)],
+                                               [tuple(max(0, k - j) for j in k_extra) for k in range(n)], vec))
         self.items = [(e, k0) for e, ep in enumerate(self.episodes)
                       for k0 in range(0, max(1, ep.n - self.m_current + 1), self.stride)]
         w, h = m.image_size
@@ -117,7 +120,7 @@ class ClipTrainingSet(Dataset):
         ep = self.episodes[e]
         current = list(range(k0, min(k0 + self.m_current, ep.n)))
         need = sorted(set(current) | {j for k in current for j in ep.history[k]} |
-                      {ep.velocity_partner[k] for k in current})
+                      {ep.velocity_partner[k] for k in current} | {j for k in current for j in ep.velocity_extra[k]})
         pos = {j: i for i, j in enumerate(need)}
         with EpisodeReader(ep.path) as r:
             fr = r.frames(need, images=("rgb", "depth_m", "instance_id"))
@@ -139,6 +142,10 @@ class ClipTrainingSet(Dataset):
         vel_idx = np.array([pos[ep.velocity_partner[k]] for k in current], np.int64)
         vel_rel = np.array([relative_pose(tuple(v["odom_pose"][k]), tuple(v["odom_pose"][ep.velocity_partner[k]]))
                             for k in current], np.float32)
+        n_extra = len(ep.velocity_extra[current[0]])
+        extra_idx = np.array([[pos[j] for j in ep.velocity_extra[k]] for k in current], np.int64).reshape(len(current), n_extra)
+        extra_rel = np.array([[relative_pose(tuple(v["odom_pose"][k]), tuple(v["odom_pose"][j])) for j in ep.velocity_extra[k]]
+                              for k in current], np.float32).reshape(len(current), n_extra, 3)
         # lead pose labels of every frame of the sample, in its current ego frame (true poses)
         pose_lbl = np.array([[relative_pose(tuple(v["ego_pose_world"][k]), tuple(v["lead_pose_world"][j]))
                               for j in list(ep.history[k]) + [k]] for k in current], np.float32)
@@ -157,6 +164,8 @@ class ClipTrainingSet(Dataset):
             "history_rel": torch.from_numpy(hist_rel),
             "velocity_idx": torch.from_numpy(vel_idx),
             "velocity_rel": torch.from_numpy(vel_rel),
+            "velocity_extra_idx": torch.from_numpy(extra_idx),  # (M, V) the frames of velocity_extra_s
+            "velocity_extra_rel": torch.from_numpy(extra_rel),  # (M, V, 3)
             "lead_poses": torch.from_numpy(pose_lbl),  # (M, N + 1, 3)
             "lead_speed": torch.from_numpy(v["lead_speed_mps"][current].astype(np.float32)),
             "ego_motion": torch.from_numpy(np.stack([speeds, v["odom_yaw_rate_radps"][current]], 1).astype(np.float32)),
@@ -169,14 +178,14 @@ def collate_clips(items: list[dict]) -> dict:
     """Concatenate clips: the union images of all clips in one batch, indices shifted accordingly."""
     out = {"images": [], "depth_bin": [], "lead_frac": [], "current_idx": [], "history_idx": [],
            "velocity_idx": [], "history_rel": [], "velocity_rel": [], "lead_poses": [], "lead_speed": [],
-           "waypoints": [], "ego_motion": []}
+           "waypoints": [], "ego_motion": [], "velocity_extra_idx": [], "velocity_extra_rel": []}
     offset = 0
     for it in items:
         n = it["images"].shape[0]
         for k in ("images", "depth_bin", "lead_frac", "history_rel", "velocity_rel", "lead_poses", "lead_speed",
-                  "ego_motion", "waypoints"):
+                  "ego_motion", "waypoints", "velocity_extra_rel"):
             out[k].append(it[k])
-        for k in ("current_idx", "history_idx", "velocity_idx"):
+        for k in ("current_idx", "history_idx", "velocity_idx", "velocity_extra_idx"):
             out[k].append(it[k] + offset)
         offset += n
     return {k: torch.cat(v, 0) for k, v in out.items()}

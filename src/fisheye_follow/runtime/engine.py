@@ -47,8 +47,8 @@ class EngineOutput:
     keep: np.ndarray | None = None  # (Hf, Wf) bool, the binarised mask, for pictures
     bev: np.ndarray | None = None  # (NX, NY) channel-summed |BEV|, for pictures
     mask_logits: np.ndarray | None = None  # (Hf, Wf) float32, the mask head's logits (``keep`` binarises them)
-    velocity_frames: int = 0  # frames between the two the velocity head compared: the engine's
-    # ``k_velocity`` once that many have been seen, fewer at the start (0: the current frame with itself),
+    velocity_frames: int = 0  # frames back to the oldest the velocity head compared: the engine's
+    # ``k_keep`` once that many have been seen, fewer at the start (0: the current frame with itself),
     # where the head, trained on the whole interval, reads the lead's speed that fraction of the truth
 
 
@@ -81,10 +81,10 @@ class TorchBackend:
         return {**enc, "bev": enc["bev"].float()}
 
     def fuse_and_plan(self, bev_current, bev_history, history_rel, bev_velocity, velocity_rel,
-                      ego_motion=None) -> dict:
+                      ego_motion=None, bev_velocity_extra=(), velocity_extra_rel=()) -> dict:
         with self._autocast():
             return self.net.fuse_and_plan(bev_current, bev_history, history_rel, bev_velocity, velocity_rel,
-                                          ego_motion)
+                                          ego_motion, bev_velocity_extra, velocity_extra_rel)
 
 
 class StreamingEngine:
@@ -100,6 +100,8 @@ class StreamingEngine:
         self.amp_dtype = getattr(self.backend, "amp_dtype", None)
         self.cfg = m = self.backend.cfg
         self.k_velocity = max(0, int(round(m.velocity_interval_s / FRAME_DT_S)))
+        self.k_velocity_extra = [max(0, int(round(s / FRAME_DT_S))) for s in m.velocity_extra_s]
+        self.k_keep = max([self.k_velocity, *self.k_velocity_extra])  # frames the velocity head reaches back
         self.sampler = make_sampler(m.sampler, m.n_history, m.sampler_sigma_m,
                                     max(1, int(round(m.fixed_interval_s / FRAME_DT_S))))
         self.lost_after_s = lost_after_s
@@ -158,14 +160,14 @@ class StreamingEngine:
         lead_xy = self.lead_xy_odom if self.lead_xy_odom is not None else np.array([odom[0] + 8.0, odom[1]])
         hist = self.sampler.update(fid, lead_xy, self.lead_distance)
         ids = tuple(i if i in self.cache else fid for i in hist.frame_ids)
-        vel_id = max(fid - self.k_velocity, min(self.cache))
-        vel_id = vel_id if vel_id in self.cache else fid
+        vel_id, *extra_ids = [self._past_id(fid, k) for k in (self.k_velocity, *self.k_velocity_extra)]
         dense = lambda i: self._dense(i, bev)  # noqa: E731
         rel = lambda i: torch.tensor([relative_pose(odom, self.cache[i].odom)], dtype=torch.float32,  # noqa: E731
                                      device=self.device)
         motion = torch.tensor([[float(v) for v in ego_motion]], dtype=torch.float32, device=self.device)
         out = self.backend.fuse_and_plan(bev[None], [dense(i) for i in ids], [rel(i) for i in ids], dense(vel_id),
-                                         rel(vel_id), motion if self.cfg.planner_ego_motion else None)
+                                         rel(vel_id), motion if self.cfg.planner_ego_motion else None,
+                                         [dense(i) for i in extra_ids], [rel(i) for i in extra_ids])
         pose = out["poses"][0, -1].float().cpu().numpy()
         wps = out["waypoints"][0].float().cpu().numpy() if "waypoints" in out else None
         speed = float(out["speed"][0])
@@ -177,9 +179,14 @@ class StreamingEngine:
         self.lead_distance = float(np.hypot(pose[0], pose[1]))
         self._evict(ids, vel_id)
         return EngineOutput(wps, pose, speed, int(keep.sum()), ids, faults, keep,
-                            bev.abs().sum(0).cpu().numpy(), logits, fid - vel_id)
+                            bev.abs().sum(0).cpu().numpy(), logits, fid - min([vel_id, *extra_ids]))
 
     # ------------------------------------------------------------------ the cache
+    def _past_id(self, fid: int, k: int) -> int:
+        """The cached frame ``k`` frames before ``fid`` (the oldest kept one early on; ``fid`` itself if gone)."""
+        i = max(fid - k, min(self.cache))
+        return i if i in self.cache else fid
+
     def _store(self, fid: int, bev: torch.Tensor, odom) -> None:
         c = bev.shape[0]
         flat = bev.reshape(c, -1)
@@ -197,7 +204,7 @@ class StreamingEngine:
         """Keep what the sampler may still return and the frames the velocity head will need."""
         keep = {q.frame_id for q in getattr(self.sampler, "queue", [])} | set(used_ids) | {vel_id}
         newest = self.frame_id
-        keep |= set(range(newest - self.k_velocity, newest + 1))
+        keep |= set(range(newest - self.k_keep, newest + 1))
         for fid in [f for f in self.cache if f not in keep]:
             del self.cache[fid]
 

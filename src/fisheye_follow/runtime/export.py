@@ -15,8 +15,10 @@
   before the pooling instead of after it (they commute): half the channels to scatter.
 * ``fusion_planner.onnx`` (:class:`FusionPlanner`): ``bev_current (1, C', NX, NY)``,
   ``bev_history (1, N, C', NX, NY)`` oldest first, ``history_rel (1, N, 3)``, ``bev_velocity``,
-  ``velocity_rel (1, 3)`` -> ``poses (1, N + 1, 3)``, ``speed (1,)``, ``waypoints (1, K, 2)`` (no
-  waypoints for a perception-only network; no history inputs when N = 0, the single-frame sampler).
+  ``velocity_rel (1, 3)`` (and ``bev_velocity_extra (1, V, C', NX, NY)``, ``velocity_extra_rel (1, V, 3)``
+  for a network whose velocity head reads V more frames, ``velocity_extra_s``) -> ``poses (1, N + 1,
+  3)``, ``speed (1,)``, ``waypoints (1, K, 2)`` (no waypoints for a perception-only network; no history
+  inputs when N = 0, the single-frame sampler).
 
 Both graphs are checked against the PyTorch network (``encode_frame`` and ``fuse_and_plan``, fp32)
 on the inputs the real streaming engine produced over a few simulator frames; the largest absolute
@@ -146,7 +148,9 @@ class FusionPlanner(nn.Module):
     """The temporal half: ``FollowNet.fuse_and_plan`` for one sample with exactly ``n_history`` frames.
 
     ``forward(bev_current, bev_history (1, N, C, NX, NY), history_rel (1, N, 3), bev_velocity,
-    velocity_rel)``; with ``n_history = 0`` the two history inputs are left out.
+    velocity_rel[, bev_velocity_extra (1, V, C, NX, NY), velocity_extra_rel (1, V, 3)][, ego_motion])``;
+    with ``n_history = 0`` the two history inputs are left out, and the two extra velocity inputs
+    without ``velocity_extra_s``.
     """
 
     def __init__(self, net: FollowNet, n_history: int):
@@ -155,11 +159,16 @@ class FusionPlanner(nn.Module):
             raise FisheyeFollowError(f"n_history must be >= 0, got {n_history}")
         self.net = net
         self.n = n_history
+        self.v = len(net.cfg.velocity_extra_s)
 
     def forward(self, *inputs):
-        motion = None
+        motion, extra, extra_rel = None, [], []
         if self.net.cfg.planner_ego_motion:
             *inputs, motion = inputs
+        if self.v:
+            *inputs, bev_extra, rel_extra = inputs
+            extra = [bev_extra[:, i] for i in range(self.v)]
+            extra_rel = [rel_extra[:, i] for i in range(self.v)]
         if self.n:
             bev_current, bev_history, history_rel, bev_velocity, velocity_rel = inputs
             hist = [bev_history[:, i] for i in range(self.n)]
@@ -167,7 +176,7 @@ class FusionPlanner(nn.Module):
         else:
             bev_current, bev_velocity, velocity_rel = inputs
             hist, rels = [], []
-        out = self.net.fuse_and_plan(bev_current, hist, rels, bev_velocity, velocity_rel, motion)
+        out = self.net.fuse_and_plan(bev_current, hist, rels, bev_velocity, velocity_rel, motion, extra, extra_rel)
         if "waypoints" in out:
             return out["poses"], out["speed"], out["waypoints"]
         return out["poses"], out["speed"]
@@ -176,7 +185,8 @@ class FusionPlanner(nn.Module):
     def input_names(self) -> list[str]:
         hist = ["bev_history", "history_rel"] if self.n else []
         motion = ["ego_motion"] if self.net.cfg.planner_ego_motion else []
-        return ["bev_current", *hist, "bev_velocity", "velocity_rel", *motion]
+        extra = ["bev_velocity_extra", "velocity_extra_rel"] if self.v else []
+        return ["bev_current", *hist, "bev_velocity", "velocity_rel", *extra, *motion]
 
     @property
     def output_names(self) -> list[str]:
@@ -205,12 +215,14 @@ class RecordingBackend:
         self.encode_inputs.append(image.detach().cpu().clone())
         return self.inner.encode(image)
 
-    def fuse_and_plan(self, bev_current, bev_history, history_rel, bev_velocity, velocity_rel, ego_motion=None):
+    def fuse_and_plan(self, bev_current, bev_history, history_rel, bev_velocity, velocity_rel, ego_motion=None,
+                      bev_velocity_extra=(), velocity_extra_rel=()):
         cp = lambda t: None if t is None else t.detach().float().cpu().clone()  # noqa: E731
         self.plan_inputs.append((cp(bev_current), [cp(b) for b in bev_history], [cp(r) for r in history_rel],
-                                 cp(bev_velocity), cp(velocity_rel), cp(ego_motion)))
+                                 cp(bev_velocity), cp(velocity_rel), cp(ego_motion),
+                                 [cp(b) for b in bev_velocity_extra], [cp(r) for r in velocity_extra_rel]))
         return self.inner.fuse_and_plan(bev_current, bev_history, history_rel, bev_velocity, velocity_rel,
-                                        ego_motion)
+                                        ego_motion, bev_velocity_extra, velocity_extra_rel)
 
 
 def simulator_frames(image_size, n: int = 12, scenario: str = "route", seed: int = 0):
@@ -285,13 +297,18 @@ def _require_onnx():
 
 
 def _plan_feed(n: int, inputs) -> dict:
-    cur, hist, rels, vel, vel_rel, motion = inputs
+    """``inputs``: ``(bev_current, history, history_rel, bev_velocity, velocity_rel, ego_motion, velocity
+    extra frames, their poses)``, the lists as the engine passes them -> the fusion graph's feed."""
+    cur, hist, rels, vel, vel_rel, motion, extra, extra_rel = inputs
     if len(hist) != n:
         raise FisheyeFollowError(f"the fusion graph was exported for {n} history frames, got {len(hist)}")
     feed = {"bev_current": cur, "bev_velocity": vel, "velocity_rel": vel_rel}
     if n:
         feed["bev_history"] = torch.stack(hist, 1)
         feed["history_rel"] = torch.stack(rels, 1)
+    if len(extra):
+        feed["bev_velocity_extra"] = torch.stack(list(extra), 1)
+        feed["velocity_extra_rel"] = torch.stack(list(extra_rel), 1)
     if motion is not None:
         feed["ego_motion"] = motion
     return {k: np.ascontiguousarray(v.float().cpu().numpy()) for k, v in feed.items()}
@@ -386,8 +403,7 @@ def export_onnx(source, out_dir, frames=None, n_frames: int = 12, scenario: str 
             note(_diff_row("frame_encoder", "bev", bev, ref["bev"]))
             note(_diff_row("frame_encoder", "mask_logits", logits, ref["mask_logits"]))
         for inputs in rec.plan_inputs:
-            cur, hist, rels, vel, vel_rel, motion = inputs
-            ref = net.fuse_and_plan(cur, hist, rels, vel, vel_rel, motion)
+            ref = net.fuse_and_plan(*inputs)
             got = dict(zip(planner.output_names, s_plan.run(None, _plan_feed(n_hist, inputs))))
             for name in planner.output_names:
                 note(_diff_row("fusion_planner", name, got[name], ref[name]))
@@ -496,7 +512,7 @@ class OrtBackend:
                 "keep": torch.from_numpy(keep.astype(bool))}
 
     def fuse_and_plan(self, bev_current, bev_history, history_rel, bev_velocity, velocity_rel,
-                      ego_motion=None) -> dict:
+                      ego_motion=None, bev_velocity_extra=(), velocity_extra_rel=()) -> dict:
         feed = _plan_feed(self.n_history, (bev_current, bev_history, history_rel, bev_velocity, velocity_rel,
-                                           ego_motion))
+                                           ego_motion, bev_velocity_extra, velocity_extra_rel))
         return {k: torch.from_numpy(v) for k, v in zip(self.plan_outputs, self.planner.run(None, feed))}
