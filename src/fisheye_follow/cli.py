@@ -331,6 +331,20 @@ def _cmd_release(args) -> int:
     return 0
 
 
+def _cmd_fit_velocity_head(args) -> int:
+    from .model.velocity_head_fit import fit_velocity_head, report_table
+
+    for d in args.data:
+        if not Path(d).is_dir():
+            raise FisheyeFollowError(f"{d}: dataset directory not found")
+    _set_threads(args)
+    report = fit_velocity_head(args.checkpoint, args.data, args.extra_s, args.out, epochs=args.epochs, seed=args.seed)
+    print(report_table(report))
+    print(f"\nwrote {args.out} (the test split: {report['episodes']['test']} episodes, "
+          f"{report['frames']['test']} frames)")
+    return 0
+
+
 def _cmd_compare(args) -> int:
     from .eval.report import compare_runs
 
@@ -574,6 +588,18 @@ def build_parser() -> argparse.ArgumentParser:
                    help="YAML of SupervisorConfig fields the network was measured with: recorded in the file, "
                         "agents built on it use them (configs/supervisor/)")
     p.set_defaults(func=_cmd_release)
+
+    p = sub.add_parser("fit-velocity-head", help="a network whose velocity head reads more past frames, the head "
+                                                 "fitted on the frozen network's frame embeddings")
+    p.add_argument("--checkpoint", type=Path, required=True, help="the network (its other weights are kept)")
+    p.add_argument("--data", type=Path, nargs="+", required=True, help="datasets: train split fits, test split scores")
+    p.add_argument("--extra-s", type=float, nargs="+", required=True, metavar="S",
+                   help="the past frames (s before the current one) the head reads besides the network's interval")
+    p.add_argument("--out", type=Path, required=True, help="the new checkpoint")
+    p.add_argument("--epochs", type=int, default=60)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--threads", type=int, default=None, help="CPU threads of PyTorch (default: one per core)")
+    p.set_defaults(func=_cmd_fit_velocity_head)
 
     p = sub.add_parser("compare", help="several benchmark runs (evaluate --out DIRs) in one table and page")
     p.add_argument("runs", nargs="+", type=Path, help="directories written by `fisheye-follow evaluate`")
