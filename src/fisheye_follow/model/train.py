@@ -165,6 +165,15 @@ def batch_indices(n_items: int, step: int, batch: int, seed: int, rank: int = 0,
 # ----------------------------------------------------------------------------------------------
 # checkpoints
 # ----------------------------------------------------------------------------------------------
+def atomic_save(payload: dict, path: Path) -> Path:
+    """``torch.save`` to a temporary file beside ``path``, then renamed over it: a reader never sees a
+    half-written checkpoint, and a killed write leaves the old one."""
+    tmp = path.with_name(path.name + ".tmp")
+    torch.save(payload, tmp)
+    os.replace(tmp, path)
+    return path
+
+
 def save_checkpoint(path: Path, net, opt, sched, step: int, cfg: Config, extra: dict | None = None,
                     weights_only_half: bool = False) -> Path:
     module = net.module if hasattr(net, "module") else net
@@ -177,10 +186,7 @@ def save_checkpoint(path: Path, net, opt, sched, step: int, cfg: Config, extra: 
         payload["torch_rng"] = torch.get_rng_state()
     if extra:
         payload.update(extra)
-    tmp = path.with_name(path.name + ".tmp")
-    torch.save(payload, tmp)
-    os.replace(tmp, path)
-    return path
+    return atomic_save(payload, path)
 
 
 def read_checkpoint(path, device="cpu", mmap: bool = False) -> dict:
@@ -225,10 +231,7 @@ def release_weights(checkpoint, out_path, supervisor: dict | None = None) -> Pat
         payload["supervisor"] = dict(supervisor)
     out = Path(out_path)
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(out.name + ".tmp")
-    torch.save(payload, tmp)
-    os.replace(tmp, out)
-    return out
+    return atomic_save(payload, out)
 
 
 # ----------------------------------------------------------------------------------------------

@@ -18,7 +18,6 @@ the new head on the test split's episodes.
 from __future__ import annotations
 
 import dataclasses
-import os
 from pathlib import Path
 
 import cv2
@@ -132,19 +131,15 @@ def fit_velocity_head(checkpoint, data_dirs, extra_s, out_path, epochs: int = 60
     to ``out_path``; returns the report (also in the file, ``velocity_head_fit``)."""
     from tqdm import tqdm
 
-    from .train import read_checkpoint
+    from .train import atomic_save, load_checkpoint
 
-    ckpt = read_checkpoint(checkpoint)
+    net, ckpt = load_checkpoint(checkpoint)  # eval mode, float32 weights
     cfg = config_from_dict(ckpt["config"], str(checkpoint))
     extra = tuple(float(s) for s in extra_s)
     if cfg.model.velocity_extra_s:
         raise FisheyeFollowError(f"{checkpoint}: its velocity head already reads {list(cfg.model.velocity_extra_s)}")
     new_cfg = dataclasses.replace(cfg, model=dataclasses.replace(cfg.model, velocity_extra_s=extra))
     config_from_dict(as_plain(new_cfg), "velocity_extra_s")  # the config's own checks
-    rig = default_rig()
-    net = FollowNet(cfg.model, rig)
-    net.load_state_dict({k: v.float() if v.is_floating_point() else v for k, v in ckpt["model"].items()})
-    net.eval()
     paths = [p for d in data_dirs for p in list_episodes(d)]
     if not paths:
         raise FisheyeFollowError(f"no episodes in {', '.join(map(str, data_dirs))}")
@@ -158,7 +153,7 @@ def fit_velocity_head(checkpoint, data_dirs, extra_s, out_path, epochs: int = 60
     columns = list(range(len(intervals) + 1))  # current, the network's interval, then extra_s: the head's order
 
     torch.manual_seed(seed)
-    new_net = FollowNet(new_cfg.model, rig)
+    new_net = FollowNet(new_cfg.model, default_rig())
     head = new_net.velocity_head
     losses = train_head(head, _inputs(train, columns), torch.from_numpy(np.concatenate([e.lead_speed_mps for e in train])),
                         epochs, seed)
@@ -181,9 +176,7 @@ def fit_velocity_head(checkpoint, data_dirs, extra_s, out_path, epochs: int = 60
         payload["supervisor"] = dict(ckpt["supervisor"])
     out = Path(out_path)
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(out.name + ".tmp")
-    torch.save(payload, tmp)
-    os.replace(tmp, out)
+    atomic_save(payload, out)
     return report
 
 
