@@ -566,6 +566,31 @@ def test_the_hard_brake_test_asks_for_a_closing_gap_when_told(tiny_config):
     assert urgent and closing < held
 
 
+def test_the_hard_brake_test_asks_for_a_steady_lead_when_told(tiny_config):
+    v, hold = 5.0, 0.15
+    cruise = Command(accel_mps2=0.0, steer_rad=0.0)
+
+    def first_brake(jumps, steady_only):
+        """(step, urgent) of the first brake: a steady second, then the speed falls at 5 m/s^2; with
+        ``jumps`` the network's lead also jumps 0.8 m sideways every other step from then on."""
+        agent = _agent(tiny_config, lead_brake_mps2=1.5, lead_brake_hold_s=hold, lead_hard_brake_mps2=3.0,
+                       lead_steady_lateral_m=0.3, lead_hard_brake_steady=steady_only)
+        agent._ground_x = None
+        for k in range(49):
+            t = 0.05 * k
+            after = max(t - 1.0, 0.0)
+            y = 0.8 * (k % 2) if jumps and after > 0 else 0.0
+            if agent._guard(cruise, _at_gap(8.0, max(v - 5.0 * after, 0.0), y), v=v, t_s=t).accel_mps2 < -1.0:
+                return k, agent._urgent
+
+    at_once, urgent = first_brake(jumps=False, steady_only=True)
+    assert urgent  # a lead that holds still: at once, as without the field
+    assert first_brake(jumps=False, steady_only=False) == (at_once, True)
+    assert first_brake(jumps=True, steady_only=False) == (at_once, True)  # (without it the jumps do not matter)
+    held, urgent = first_brake(jumps=True, steady_only=True)  # one that jumps sideways: only after the hold
+    assert held > at_once and not urgent
+
+
 def test_a_falling_lead_whose_mask_grows_fast_is_braked_for_without_the_hold(tiny_config):
     v, hold = 5.0, 0.15
     cruise = Command(accel_mps2=0.0, steer_rad=0.0)
@@ -874,6 +899,30 @@ def test_a_brake_a_rule_set_is_released_at_the_release_rate_until_the_command_is
     plain._comfort(Command(-3.0, 0.0), 5.0)
     plain._braked = False
     assert plain._comfort(go, 5.0).accel_mps2 == pytest.approx(-2.88)
+
+
+def test_with_a_release_threshold_only_a_brake_that_went_that_hard_is_released_fast(tiny_config):
+    agent = _agent(tiny_config, comfort_jerk_mps3=2.4, comfort_release_mps3=10.0, comfort_release_from_mps2=3.5)
+    agent._guard_dt = 0.05
+
+    def comfort(asked_mps2, before_mps2, braked=False, v=5.0):
+        agent.last_cmd, agent._braked = Command(before_mps2, 0.0), braked
+        return agent._comfort(Command(asked_mps2, 0.0), v).accel_mps2
+
+    assert comfort(-2.5, -2.5, braked=True) == -2.5  # a rule brakes at 2.5 m/s^2, gentler than 3.5 ...
+    assert comfort(1.0, -2.5) == pytest.approx(-2.38)  # ... and is released at the comfort limit
+    assert comfort(1.0, -2.38) == pytest.approx(-2.26)
+    assert comfort(-4.0, -3.5, braked=True) == pytest.approx(-3.62)  # harder than 3.5 (on the limit) ...
+    assert comfort(1.0, -3.62) == pytest.approx(-3.12)  # ... at the release rate
+    assert comfort(-2.0, -3.12) == pytest.approx(-2.62)
+    assert comfort(-2.0, -2.62) == pytest.approx(-2.12)
+    assert comfort(-2.0, -2.12) == -2.0  # back on the asked: the release is over ...
+    assert comfort(-2.5, -2.0, braked=True) == pytest.approx(-2.12)
+    assert comfort(1.0, -2.12) == pytest.approx(-2.0)  # ... and a later gentle brake is slow again
+    assert comfort(-4.0, -4.0, braked=True) == -4.0
+    agent.last_cmd = Command(-4.0, 0.0)
+    agent._comfort(Command(-4.0, 0.0), 0.1)  # at rest the brake is spent
+    assert agent._release_low_mps2 == 0.0
 
 
 def test_the_gap_integral_adds_the_gain_times_the_integrated_gap_error_within_its_bound(tiny_config):

@@ -224,6 +224,12 @@ class SupervisorConfig:
     # it is back on it or the car is at rest (below STANDING_MPS): released at 2.4 m/s^3 from a -7 m/s^2
     # brake that a misread lead speed set, the car slowed from 3.9 to 1.4 m/s behind a lead at 3.5 m/s and
     # fell 6.5 m behind (route_night seed 0, session 29). 0: at comfort_jerk_mps3
+    comfort_release_from_mps2: float = 0.0  # >0: comfort_release_mps3 only for a brake that went at least this
+    # hard (m/s^2); a gentler one is released at comfort_jerk_mps3. With the refitted velocity head (session
+    # 35) the stop-behind rule's brake of 2-3 m/s^2 into the route's first stop relented by up to 0.5 m/s^2
+    # a step as the head's reading scattered, and released at 10 m/s^3 that was one to three jerk events
+    # at each stop (route seeds 0 and 2; in their first 70 s one event each at 3.5, two and four without).
+    # 0: every brake a rule set
     gap_integral_gain: float = 0.0  # >0: m/s^2 added per metre-second of the averaged gap used beyond
     # d*(v): integral gap feedback, which the proportional blend lacks. The plan asks for a little
     # acceleration at a steady gap, and the blend balanced it 0.19 m inside d* (route seed 0, the lead
@@ -250,6 +256,12 @@ class SupervisorConfig:
     # lead at a steady 4 m/s fell from 3.8 to 2.9 m/s in 0.25 s while its gap held (its rate -0.07 m/s), the
     # test fired, and the car braked at -3.6 m/s^2 and fell 5.6 m behind d* (seed 2, session 29); behind the
     # lead braking from 5 m/s the rate was -0.52 to -0.90 m/s when the line passed -2.5 to -4.3. 0: off
+    lead_hard_brake_steady: bool = False  # the hard test counts only while the lead's pose holds still
+    # (lead_steady_lateral_m): a car cannot jump sideways. On route seed 2 at 281 s a second blob beside
+    # the lead pulled the network's lead 1.0 m sideways and up to 1.9 m nearer for 0.25 s, the refitted
+    # velocity head's speed fell from 5.5 to 3.7 m/s and the hard test braked the car at -4.2 m/s^2 for
+    # three steps behind a lead cruising at 5.5 m/s (session 35); the lateral scatter was 0.35-0.37 m
+    # there, 0.02-0.04 m behind the leads braking from 3.5 and 5 m/s
     lead_loom_per_s: float = 0.0  # >0: the hard test also passes, whatever lead_hard_brake_mps2 says, for a
     # lead whose network speed falls faster than lead_brake_mps2 (and gap closes, the same gate) while its
     # mask grows faster than this: the slope (1/s) of ln(lifted mask cells) on a line over
@@ -445,6 +457,7 @@ class E2EAgent:
         self._braked = False  # a rule braked the last guarded step
         self._urgent = False  # the last guarded step's gap, time-to-collision or hard-braking lead: brake at once
         self._was_urgent = False  # ... and the step's before
+        self._release_low_mps2 = 0.0  # the hardest command since _releasing was set (0 while not)
         self._releasing = False  # comfort_release_mps3: a rule braked, and the command is not back on the asked
         self._hard_braking = False  # the lead's speed line fell faster than lead_hard_brake_mps2 (the last step)
         self._net_gap_rate: float | None = None  # the network gap's rate this step (m/s; negative: closing)
@@ -803,12 +816,15 @@ class E2EAgent:
                 a = min(a, limited)  # braking harder at once
             elif not self._was_urgent:  # (the step after: as asked, not a slow release of a brake a blip set)
                 release = self.sup.comfort_release_mps3
+                hard_enough = self._release_low_mps2 <= -self.sup.comfort_release_from_mps2
                 a = jerk_limited(before, a, self._guard_dt, release) if (
-                    self._releasing and release > 0 and a > before) else limited
+                    self._releasing and release > 0 and a > before and hard_enough) else limited
                 self._releasing = self._releasing and a < asked
             self._releasing = self._releasing or self._braked or self._urgent
+            self._release_low_mps2 = min(self._release_low_mps2, a) if self._releasing else 0.0
         elif v < STANDING_MPS:
             self._releasing = False  # (at rest the brake is spent: pulling away is not its release)
+            self._release_low_mps2 = 0.0
         self._was_urgent = self._urgent
         return cmd if a == cmd.accel_mps2 else Command(accel_mps2=a, steer_rad=cmd.steer_rad)
 
@@ -876,6 +892,8 @@ class E2EAgent:
         closing_min = self.sup.lead_hard_brake_closing_mps
         if hard and closing_min > 0:
             hard = self._net_gap_rate is not None and self._net_gap_rate < -closing_min
+        if hard and self.sup.lead_hard_brake_steady:
+            hard = steady
         if self.sup.lead_slowing_mps2 > 0:
             if not falling and slow_a is not None and slow_a < -self.sup.lead_slowing_mps2:
                 falling, lead_a = True, slow_a
