@@ -226,8 +226,8 @@ class SupervisorConfig:
     # fell 6.5 m behind (route_night seed 0, session 29). 0: at comfort_jerk_mps3
     comfort_release_from_mps2: float = 0.0  # >0: comfort_release_mps3 only for a brake that went at least this
     # hard (m/s^2); a gentler one is released at comfort_jerk_mps3. With the refitted velocity head (session
-    # 35) the stop-behind rule's brake of 2-3 m/s^2 into the route's first stop relented by up to 0.5 m/s^2
-    # a step as the head's reading scattered, and released at 10 m/s^3 that was one to three jerk events
+    # 35) the stop-behind rule's brake of 2-3 m/s^2 into the route's first stop relented by up to 0.56
+    # m/s^2 a step as the head's reading scattered, and released at 10 m/s^3 that was one to three jerk events
     # at each stop (route seeds 0 and 2; in their first 70 s one event each at 3.5, two and four without).
     # 0: every brake a rule set
     gap_integral_gain: float = 0.0  # >0: m/s^2 added per metre-second of the averaged gap used beyond
@@ -261,7 +261,8 @@ class SupervisorConfig:
     # the lead pulled the network's lead 1.0 m sideways and up to 1.9 m nearer for 0.25 s, the refitted
     # velocity head's speed fell from 5.5 to 3.7 m/s and the hard test braked the car at -4.2 m/s^2 for
     # three steps behind a lead cruising at 5.5 m/s (session 35); the lateral scatter was 0.35-0.37 m
-    # there, 0.02-0.04 m behind the leads braking from 3.5 and 5 m/s
+    # there, 0.02-0.04 m behind the leads braking from 3.5 and 5 m/s. With lead_steady_lateral_m at 0 no
+    # lead counts as steady, and the hard test never passes
     lead_loom_per_s: float = 0.0  # >0: the hard test also passes, whatever lead_hard_brake_mps2 says, for a
     # lead whose network speed falls faster than lead_brake_mps2 (and gap closes, the same gate) while its
     # mask grows faster than this: the slope (1/s) of ln(lifted mask cells) on a line over
