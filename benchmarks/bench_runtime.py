@@ -37,7 +37,7 @@ import numpy as np
 import torch
 
 from fisheye_follow.camera import default_rig
-from fisheye_follow.model.config import load_config
+from fisheye_follow.model.config import frames_back, load_config
 from fisheye_follow.model.image_input import network_input
 from fisheye_follow.model.network import FollowNet
 from fisheye_follow.runtime.engine import FRAME_DT_S, StreamingEngine
@@ -89,10 +89,10 @@ class NaivePipeline:
     def __init__(self, net):
         self.net = net
         m = net.cfg
-        self.k_velocity = max(0, int(round(m.velocity_interval_s / FRAME_DT_S)))
-        self.k_extra = [max(0, int(round(s / FRAME_DT_S))) for s in m.velocity_extra_s]
+        self.k_velocity = frames_back(m.velocity_interval_s, FRAME_DT_S)
+        self.k_extra = [frames_back(s, FRAME_DT_S) for s in m.velocity_extra_s]
         self.sampler = make_sampler(m.sampler, m.n_history, m.sampler_sigma_m,
-                                    max(1, int(round(m.fixed_interval_s / FRAME_DT_S))))
+                                    frames_back(m.fixed_interval_s, FRAME_DT_S, at_least=1))
         self.images, self.odom, self.fid = {}, {}, -1
         self.lead_xy_odom, self.lead_distance = None, LEAD_AHEAD_M
 

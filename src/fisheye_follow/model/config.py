@@ -52,6 +52,13 @@ class ModelConfig:
         return h // self.feature_stride, w // self.feature_stride
 
 
+def frames_back(interval_s: float, dt_s: float, at_least: int = 0) -> int:
+    """The number of frames ``dt_s`` apart that ``interval_s`` reaches back (at least ``at_least``; 0: the
+    current frame itself): the one rounding of every interval of :class:`ModelConfig` into frames, for
+    training clips, the streaming engine and the velocity head's refit alike."""
+    return max(at_least, int(round(interval_s / dt_s)))
+
+
 @dataclass(frozen=True)
 class TrainConfig:
     steps: int = 3000

@@ -27,7 +27,7 @@ from ..data.schema import LEAD_INSTANCE_ID
 from ..errors import FisheyeFollowError
 from ..sampling import make_sampler, sample_episode
 from ..sim.odometry import relative_pose, transform_points
-from .config import Config
+from .config import Config, frames_back
 from .geometry import DepthBins
 from .speed_augment import augment_speeds
 
@@ -82,11 +82,11 @@ class ClipTrainingSet(Dataset):
             dt = float(meta["dt_s"])
             n = len(vec["t_s"])
             sampler = make_sampler(m.sampler, m.n_history, m.sampler_sigma_m,
-                                   max(1, int(round(m.fixed_interval_s / dt))))
+                                   frames_back(m.fixed_interval_s, dt, at_least=1))
             lead_xy, dist = _noisy_lead_xy_odom(vec, cfg.train.lead_position_noise_m, rng)
             hist = [h.frame_ids for h in sample_episode(sampler, lead_xy, dist)]
-            k_vel = max(0, int(round(m.velocity_interval_s / dt)))  # 0: the current frame itself
-            k_extra = [max(0, int(round(s / dt))) for s in m.velocity_extra_s]
+            k_vel = frames_back(m.velocity_interval_s, dt)  # 0: the current frame itself
+            k_extra = [frames_back(s, dt) for s in m.velocity_extra_s]
             self.episodes.append(_EpisodeIndex(str(p), n, dt, hist, [max(0, k - k_vel) for k in range(n)],
                                                [tuple(max(0, k - j) for j in k_extra) for k in range(n)], vec))
         self.items = [(e, k0) for e, ep in enumerate(self.episodes)

@@ -29,7 +29,7 @@ from ..camera.default import default_rig
 from ..data.episode_store import EpisodeReader, list_episodes, read_episode_meta
 from ..errors import FisheyeFollowError
 from ..sim.odometry import relative_pose
-from .config import as_plain, config_from_dict
+from .config import as_plain, config_from_dict, frames_back
 from .geometry import warp_bev
 from .network import FollowNet
 
@@ -53,7 +53,7 @@ class EpisodeEmbeddings:
 def past_frames(n: int, dt_s: float, intervals_s) -> np.ndarray:
     """``(n, P)`` frame index ``intervals_s[p]`` before each of ``n`` frames ``dt_s`` apart; clamped at
     the episode's first frame as the training clips and the engine clamp it."""
-    k = np.array([max(0, int(round(s / dt_s))) for s in intervals_s], np.int64)
+    k = np.array([frames_back(s, dt_s) for s in intervals_s], np.int64)
     return np.maximum(np.arange(n)[:, None] - k[None, :], 0)
 
 

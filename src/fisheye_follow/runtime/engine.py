@@ -27,6 +27,7 @@ import torch
 
 from ..sampling import make_sampler
 from ..sim.odometry import relative_pose, transform_points
+from ..model.config import frames_back
 from ..model.image_input import network_input
 from ..model.network import FollowNet
 
@@ -99,11 +100,11 @@ class StreamingEngine:
         self.device = torch.device(self.backend.device)
         self.amp_dtype = getattr(self.backend, "amp_dtype", None)
         self.cfg = m = self.backend.cfg
-        self.k_velocity = max(0, int(round(m.velocity_interval_s / FRAME_DT_S)))
-        self.k_velocity_extra = [max(0, int(round(s / FRAME_DT_S))) for s in m.velocity_extra_s]
+        self.k_velocity = frames_back(m.velocity_interval_s, FRAME_DT_S)
+        self.k_velocity_extra = [frames_back(s, FRAME_DT_S) for s in m.velocity_extra_s]
         self.k_keep = max([self.k_velocity, *self.k_velocity_extra])  # frames the velocity head reaches back
         self.sampler = make_sampler(m.sampler, m.n_history, m.sampler_sigma_m,
-                                    max(1, int(round(m.fixed_interval_s / FRAME_DT_S))))
+                                    frames_back(m.fixed_interval_s, FRAME_DT_S, at_least=1))
         self.lost_after_s = lost_after_s
         self.reset()
 
