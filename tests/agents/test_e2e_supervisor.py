@@ -1228,3 +1228,99 @@ def test_a_geometric_range_far_off_the_axis_is_left_out_when_asked(tiny_config):
     keep[r, on_axis] = True
     assert gated._geometric_gap(EngineOutput(np.zeros((10, 2)), np.array([9.0, 0, 0]), 4.0, 1, keep=keep),
                                 0.0) == pytest.approx(gx[r, on_axis] - 3.6, abs=0.01)
+
+
+def test_the_trace_state_holds_the_lead_speed_lines_and_the_command_asked_before_the_comfort_limit(tiny_config):
+    """A lead pulling away at 4 m/s whose network speed rises 1.5 m/s^2: both lines read that slope; the gap
+    law asks more than the comfort limit lets the command rise in a step, and the state shows both."""
+    from fisheye_follow.agents.base import Observation
+    from fisheye_follow.sim.odometry import OdometryReading
+
+    agent = _agent(tiny_config, policy_blend=1.0, lead_brake_mps2=3.0, lead_slowing_mps2=0.8,
+                   comfort_jerk_mps3=0.5)
+    agent._ground_x = None  # the network's pose only
+    v, dt = 4.0, 0.05
+    cmds = []
+    for k in range(30):
+        t = dt * k
+        agent.engine.step = lambda *a, t=t, **kw: _lead_seen_at(agent, (8.0 + 4.0 * t, 0.0), v=4.0 + 1.5 * t)
+        cmds.append(agent.step(Observation(image=None, t_s=t, odometry=OdometryReading(t=t, pose_odom=(v * t, 0.0, 0.0),
+                                                                         speed_mps=v, yaw_rate_radps=0.0))).accel_mps2)
+    state = agent.supervisor_state()
+    assert state["lead_line_short_mps2"] == pytest.approx(1.5, abs=1e-6)
+    assert state["lead_line_long_mps2"] == pytest.approx(1.5, abs=1e-6)
+    assert state["asked_mps2"] > state["accel_mps2"] + 0.2  # the law asks more ...
+    assert state["accel_mps2"] == cmds[-1] == pytest.approx(cmds[-2] + 0.5 * dt)  # ... than the limit lets through
+    free = _agent(tiny_config)  # no line is fitted where no rule reads it
+    free._ground_x = None
+    free.engine.step = lambda *a, **kw: _lead_seen_at(free, (12.0, 0.0))
+    free.step(Observation(image=None, t_s=0.0, odometry=OdometryReading(t=0.0, pose_odom=(0.0, 0.0, 0.0),
+                                                                      speed_mps=v, yaw_rate_radps=0.0)))
+    assert free.supervisor_state()["lead_line_short_mps2"] is None
+
+
+def _rising_lead_commands(agent, steps, v=4.0, rise_mps2=2.5, until_s=None, pull_mps=4.0, warm_s=0.0, dt=0.05):
+    """The commands of ``agent`` stepped behind a lead pulling away at ``pull_mps`` (8 m ahead at first)
+    whose network speed rises from the car's ``v`` at ``rise_mps2`` until ``until_s`` (for ever: None) and
+    holds after; the velocity head has all its frames from ``warm_s`` on."""
+    from dataclasses import replace
+
+    from fisheye_follow.agents.base import Observation
+    from fisheye_follow.sim.odometry import OdometryReading
+
+    agent._ground_x = None  # the network's pose only
+    cmds = []
+    for k in range(steps):
+        t = dt * k
+        lead_v = v + rise_mps2 * (t if until_s is None else min(t, until_s))
+        out = replace(_lead_seen_at(agent, (8.0 + pull_mps * t, 0.0), v=lead_v),
+                      velocity_frames=agent.engine.k_keep if t >= warm_s - 1e-9 else 1)
+        agent.engine.step = lambda *a, out=out, **kw: out
+        odo = OdometryReading(t=t, pose_odom=(v * t, 0.0, 0.0), speed_mps=v, yaw_rate_radps=0.0)
+        cmds.append(agent.step(Observation(image=None, t_s=t, odometry=odo)).accel_mps2)
+    return np.array(cmds)
+
+
+def test_a_surging_lead_lets_the_command_rise_at_the_surge_jerk_until_it_is_back_on_the_one_asked(tiny_config):
+    """The gap law asks more and more behind a lead pulling away: at comfort_jerk_mps3 the command rises
+    0.5 m/s^3; once the lead's speed line rises faster than lead_surge_mps2, and the velocity head has had
+    all its frames for a whole line, it rises at surge_jerk_mps3, and keeps that rate after the lead's
+    speed holds (the line falls below the threshold) until it meets the command asked; a lead speeding
+    up more gently than the threshold leaves the comfort limit."""
+    fields = dict(policy_blend=1.0, lead_slowing_mps2=0.8, comfort_jerk_mps3=0.5)
+    surge_fields = dict(lead_surge_mps2=1.5, surge_jerk_mps3=1.5, **fields)
+    dt = 0.05
+    base = _rising_lead_commands(_agent(tiny_config, **fields), 40)
+    np.testing.assert_allclose(np.diff(base[1:]), 0.5 * dt, atol=1e-9)  # held to the comfort limit throughout
+    for warm_s, first in ((0.0, 19), (0.5, 29)):  # whole for 1 s (the line's window) at 1.0 and at 1.5 s
+        surge_agent = _agent(tiny_config, **surge_fields)
+        surge = _rising_lead_commands(surge_agent, 40, warm_s=warm_s)
+        rate = np.diff(surge) / dt
+        assert int(np.flatnonzero(rate > 0.5 + 1e-6)[0]) == first
+        np.testing.assert_allclose(rate[first:], 1.5, atol=1e-6)
+        assert surge_agent.interventions["surge"] == len(surge) - 1 - first  # every step of its faster rise
+    gentle = _rising_lead_commands(_agent(tiny_config, **surge_fields), 40, rise_mps2=1.0)
+    np.testing.assert_allclose(np.diff(gentle[1:]), 0.5 * dt, atol=1e-9)
+    # the lead's speed rises for 1.4 s and holds: by 2.4 s its line is flat, and the command still rises
+    # at the surge's rate, up to the one asked (3 m/s^2, the actuator's limit)
+    held_agent = _agent(tiny_config, **surge_fields)
+    held = _rising_lead_commands(held_agent, 49, until_s=1.4)
+    assert abs(held_agent.supervisor_state()["lead_line_long_mps2"]) < 0.1 and held_agent._surging
+    np.testing.assert_allclose(np.diff(held[19:]) / dt, 1.5, atol=1e-6)
+    held_agent = _agent(tiny_config, **surge_fields)
+    held = _rising_lead_commands(held_agent, 80, until_s=1.4)
+    assert held[-1] == held_agent._asked_mps2 == pytest.approx(3.0) and not held_agent._surging
+
+
+def test_the_surge_also_lifts_the_pull_away_rise_limit(tiny_config):
+    """Below start_rise_below_mps the command rises at start_rise_mps3; behind a surging lead at
+    surge_jerk_mps3 there too (the rise fed forward asks 2 m/s^2 more once the 1-s line is half full, the
+    surge once the line is whole)."""
+    fields = dict(policy_blend=1.0, lead_slowing_mps2=0.8, lead_rise_ff_mps2=0.7, start_rise_mps3=0.5)
+    slow = _rising_lead_commands(_agent(tiny_config, **fields), 30, v=1.0, pull_mps=1.0)
+    agent = _agent(tiny_config, lead_surge_mps2=1.5, surge_jerk_mps3=2.0, **fields)
+    fast = _rising_lead_commands(agent, 30, v=1.0, pull_mps=1.0)
+    np.testing.assert_allclose(np.diff(slow[9:]), 0.5 * 0.05, atol=1e-9)
+    np.testing.assert_allclose(np.diff(fast[9:19]), 0.5 * 0.05, atol=1e-9)
+    np.testing.assert_allclose(np.diff(fast[19:]), 2.0 * 0.05, atol=1e-9)
+    assert agent.interventions["surge"] == 10

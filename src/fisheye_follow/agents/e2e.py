@@ -230,6 +230,15 @@ class SupervisorConfig:
     # m/s^2 a step as the head's reading scattered, and released at 10 m/s^3 that was one to three jerk events
     # at each stop (route seeds 0 and 2; in their first 70 s one event each at 3.5, two and four without).
     # 0: every brake a rule set
+    lead_surge_mps2: float = 0.0  # >0: while a network lead speed rises on its lead_slowing_window_s line
+    # faster than this (a lead that surges away), and until the command is back on the one asked, the
+    # command rises at up to surge_jerk_mps3 instead of comfort_jerk_mps3 and start_rise_mps3. Behind the
+    # lead speeding up from 10 to 20 km/h at 2.5 m/s^2 the gap law asked +2.4 m/s^2 0.4-0.6 s before the
+    # command at 2.4 m/s^3 got there, and the gap grew 1.49 / 1.84 / 1.92 m beyond d* (accel_10_20 seeds
+    # 0-2, session 36; with comfort_jerk_mps3 at 5 throughout 1.12 / 1.41 / 1.61). Only once the velocity
+    # head has had all its frames for a whole line (at the start the line runs from the warm-up's speed,
+    # the car's, to the head's, and passed 2.7 m/s^2 on route seed 0 at 1.3 s). 0: off
+    surge_jerk_mps3: float = 5.0
     gap_integral_gain: float = 0.0  # >0: m/s^2 added per metre-second of the averaged gap used beyond
     # d*(v): integral gap feedback, which the proportional blend lacks. The plan asks for a little
     # acceleration at a steady gap, and the blend balanced it 0.19 m inside d* (route seed 0, the lead
@@ -435,7 +444,7 @@ class E2EAgent:
         self._trail.reset()
         self.last_seen_t: float | None = None
         self.last_cmd = Command(0.0, 0.0)
-        self.interventions = {"ttc_or_gap": 0, "lead_lost": 0, "fault": 0, "trail_gate": 0}
+        self.interventions = {"ttc_or_gap": 0, "lead_lost": 0, "fault": 0, "trail_gate": 0, "surge": 0}
         self.last_output: EngineOutput | None = None
         self.last_steer_path: np.ndarray | None = None  # (M, 2) ego frame, with trail_blend (pictures, traces)
         self.last_gap_m: float | None = None
@@ -462,6 +471,10 @@ class E2EAgent:
         self._releasing = False  # comfort_release_mps3: a rule braked, and the command is not back on the asked
         self._hard_braking = False  # the lead's speed line fell faster than lead_hard_brake_mps2 (the last step)
         self._net_gap_rate: float | None = None  # the network gap's rate this step (m/s; negative: closing)
+        self._lead_lines: tuple = (None, None)  # this step's _lead_speed_lines (m/s^2), for traces
+        self._asked_mps2: float | None = None  # this step's guarded command before _comfort (m/s^2), for traces
+        self._surging = False  # lead_surge_mps2: the lead surges away, or the command has not caught up since
+        self._speed_whole_since: float | None = None  # since when the velocity head has had all its frames
         self._recent: list[tuple[float, float, float, float]] = []  # (t_s, gap used, lead speed, lateral
         # lead position) over estimate_window_s
         self._gaps: list[tuple[float, float]] = []  # (t_s, gap used) over the standstill memory
@@ -474,6 +487,7 @@ class E2EAgent:
         odo = obs.odometry
         out = self.engine.step(obs.image, obs.t_s, odo.pose_odom, (odo.speed_mps, odo.yaw_rate_radps))
         self.last_output = out
+        self._asked_mps2, self._lead_lines = None, (None, None)  # (set again where the rules run)
         v = float(odo.speed_mps) if np.isfinite(odo.speed_mps) else 0.0
         yaw_rate = float(odo.yaw_rate_radps) if np.isfinite(odo.yaw_rate_radps) else 0.0
         self._extend_trail(out, obs)
@@ -504,7 +518,9 @@ class E2EAgent:
                 self.interventions["lead_lost"] += 1
                 return self._slow_down(v, self.sup.lost_close_decel_mps2 if self._lost_close else
                                        self.sup.lost_decel_mps2)
-            cmd = self._comfort(self._guard(cmd, out, v, obs.t_s), v)
+            cmd = self._guard(cmd, out, v, obs.t_s)
+            self._asked_mps2 = cmd.accel_mps2
+            cmd = self._comfort(cmd, v)
         self.last_cmd = cmd
         return cmd
 
@@ -512,7 +528,9 @@ class E2EAgent:
         """What the supervisor held after the last step (for traces): the mask's largest blob (cells, and
         its ``(row, col)`` that meets the road nearest), the gap it used and the geometric one (m, None
         where there was none this step), the geometric range's rate (m/s, negative: closing), the mask's
-        growth (1/s, with ``lead_loom_per_s``), its two latches, and the command it gave."""
+        growth (1/s, with ``lead_loom_per_s``), the slopes of the network's lead speed on its two lines
+        (``lead_brake_window_s`` and ``lead_slowing_window_s``, m/s^2; None where not fitted), its two
+        latches, the command its rules asked before the comfort limits and the command it gave."""
         out = self.last_output
         geo = self._geo_of[2] if self._geo_of[0] is out and out is not None else None
         blob = largest_blob(out.keep) if out is not None and out.keep is not None else None
@@ -521,6 +539,8 @@ class E2EAgent:
                 "blob_cell": None if cell is None else [int(c) for c in cell],
                 "gap_used_m": self.last_gap_m, "geometric_gap_m": geo, "range_rate_mps": self._range_rate,
                 "mask_growth_per_s": self._mask_growth,
+                "lead_line_short_mps2": self._lead_lines[0], "lead_line_long_mps2": self._lead_lines[1],
+                "asked_mps2": self._asked_mps2,
                 "lost_close": self._lost_close, "standing_close": self._standing_close,
                 "accel_mps2": self.last_cmd.accel_mps2, "steer_rad": self.last_cmd.steer_rad}
 
@@ -643,6 +663,7 @@ class E2EAgent:
         return max(float(out.lead_speed_mps), 0.0)
 
     def _slow_down(self, v: float, decel_mps2: float | None = None) -> Command:
+        self._surging = False
         a = -(decel_mps2 or self.sup.lost_decel_mps2) if v > ROLLING_MPS else -1.0
         self.last_cmd = Command(accel_mps2=a, steer_rad=self.last_cmd.steer_rad)
         return self.last_cmd
@@ -712,9 +733,17 @@ class E2EAgent:
         recent = np.array([x[1:] for x in self._recent])
         gap_mean, lead_mean = (float(m) for m in recent[:, :2].mean(axis=0))
         steady = self.sup.lead_steady_lateral_m > 0 and float(recent[:, 2].std()) <= self.sup.lead_steady_lateral_m
-        lead_a, slow_a = self._lead_speed_lines(lead_v, t_s)
+        lead_a, slow_a = self._lead_lines = self._lead_speed_lines(lead_v, t_s)
         self._measure_mask_growth(out.mask_cells, t_s)
         starting = self.sup.lead_start_mps2 > 0 and slow_a is not None and slow_a > self.sup.lead_start_mps2
+        if out.velocity_frames < self.engine.k_keep:
+            self._speed_whole_since = None
+        elif self._speed_whole_since is None:
+            self._speed_whole_since = t_s
+        whole_line = (self._speed_whole_since is not None
+                      and t_s - self._speed_whole_since >= self.sup.lead_slowing_window_s - 1e-9)
+        if self.sup.lead_surge_mps2 > 0 and whole_line and slow_a is not None and slow_a > self.sup.lead_surge_mps2:
+            self._surging = True  # (until _comfort sees the command back on the one asked)
         plan = a = self._blend_policy(cmd.accel_mps2, gap_mean, lead_mean, v, net_gap_rate, slow_a) + \
             self._gap_integral(gap_mean, v)
         a = min(a, self._stop_behind(gap, lead_v, lead_mean, v, t_s, steady, lead_a, slow_a))
@@ -801,32 +830,39 @@ class E2EAgent:
         if taper is not None and a < -taper[0] and v > ROLLING_MPS and self.last_gap_m is not None:
             if taper[1] <= self.last_gap_m - self.sup.stop_taper_room_m:
                 a, on_jerk_taper = -taper[0], self.sup.stop_taper_jerk_mps3 > 0
-        rise = self.sup.start_rise_mps3
+        rise, wanted, lifted = self.sup.start_rise_mps3, a, False
+        surge = self.sup.surge_jerk_mps3 if self._surging else 0.0  # (the rise only)
         if rise > 0 and v < self.sup.start_rise_below_mps and self._guard_dt is not None and not on_jerk_taper:
             # (from the brake while the car moves; with the jerk-bounded taper, until it is at rest)
             moving = v >= STANDING_MPS or (self.sup.stop_taper_jerk_mps3 > 0 and v > ROLLING_MPS)
             before = self.last_cmd.accel_mps2 if moving else max(self.last_cmd.accel_mps2, 0.0)
-            a = min(a, before + rise * self._guard_dt)
+            a = min(a, before + max(rise, surge) * self._guard_dt)
+            lifted = a > before + rise * self._guard_dt + 1e-9  # (the surge let it rise faster)
         jerk = self.sup.comfort_jerk_mps3
         if jerk > 0 and v >= STANDING_MPS and self._guard_dt is not None:
             before, asked = self.last_cmd.accel_mps2, a
             limited = jerk_limited(before, a, self._guard_dt, jerk)
+            lifted_to = jerk_limited(before, a, self._guard_dt, surge) if surge > jerk and a > before else limited
             if on_jerk_taper and a > before:
                 pass  # the jerk-bounded taper's release: bounded by its own curve
             elif self._urgent:
-                a = min(a, limited)  # braking harder at once
+                a = min(a, lifted_to)  # braking harder at once
             elif not self._was_urgent:  # (the step after: as asked, not a slow release of a brake a blip set)
                 release = self.sup.comfort_release_mps3
                 hard_enough = self._release_low_mps2 <= -self.sup.comfort_release_from_mps2
                 a = jerk_limited(before, a, self._guard_dt, release) if (
-                    self._releasing and release > 0 and a > before and hard_enough) else limited
+                    self._releasing and release > 0 and a > before and hard_enough) else lifted_to
                 self._releasing = self._releasing and a < asked
+            lifted = lifted or (a == lifted_to and lifted_to > limited + 1e-9)
             self._releasing = self._releasing or self._braked or self._urgent
             self._release_low_mps2 = min(self._release_low_mps2, a) if self._releasing else 0.0
         elif v < STANDING_MPS:
             self._releasing = False  # (at rest the brake is spent: pulling away is not its release)
             self._release_low_mps2 = 0.0
         self._was_urgent = self._urgent
+        if lifted:
+            self.interventions["surge"] += 1  # a step the surge let rise faster than the limits would
+        self._surging = self._surging and a < wanted - 1e-9
         return cmd if a == cmd.accel_mps2 else Command(accel_mps2=a, steer_rad=cmd.steer_rad)
 
     def _stop_taper(self, v: float, v_ahead: float) -> tuple[float, float] | None:
