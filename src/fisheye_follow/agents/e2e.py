@@ -237,7 +237,10 @@ class SupervisorConfig:
     # command at 2.4 m/s^3 got there, and the gap grew 1.49 / 1.84 / 1.92 m beyond d* (accel_10_20 seeds
     # 0-2, session 36; with comfort_jerk_mps3 at 5 throughout 1.12 / 1.41 / 1.61). Only once the velocity
     # head has had all its frames for a whole line (at the start the line runs from the warm-up's speed,
-    # the car's, to the head's, and passed 2.7 m/s^2 on route seed 0 at 1.3 s). 0: off
+    # the car's, to the head's, and passed 2.7 m/s^2 on route seed 0 at 1.3 s). At 2 m/s^2 (surge.yaml) from
+    # 10 km/h 1.57 m, from rest 2.47 (1.75, 2.76 without), one jerk event a start; but the line also passed 2
+    # on the route's pull-aways and where the head's reading scattered at dusk, night and in rain (UJ/km route
+    # 3.9 against 3.4, dusk 7.1 against 4.6; the Intel Xeon of session 36). 0: off
     surge_jerk_mps3: float = 5.0
     gap_integral_gain: float = 0.0  # >0: m/s^2 added per metre-second of the averaged gap used beyond
     # d*(v): integral gap feedback, which the proportional blend lacks. The plan asks for a little
@@ -824,7 +827,7 @@ class E2EAgent:
         """The command just guarded, braking tapered into a stop (``stop_taper_per_s``, or jerk-bounded with
         ``stop_taper_jerk_mps3``, whose release no limit holds back), its rise limited when pulling away
         (``start_rise_mps3``) and its change while moving (``comfort_jerk_mps3``; a brake a rule set released at
-        ``comfort_release_mps3``)."""
+        ``comfort_release_mps3``; a rise behind a surging lead at ``surge_jerk_mps3``)."""
         a, on_jerk_taper = cmd.accel_mps2, False  # (the jerk-bounded taper set the command)
         taper = self._stop_taper(v, max(v + min(self.last_cmd.accel_mps2, 0.0) * self.sup.stop_taper_ahead_s, 0.0))
         if taper is not None and a < -taper[0] and v > ROLLING_MPS and self.last_gap_m is not None:
