@@ -658,10 +658,26 @@ class E2EAgent:
         return (far > 0.0 and geo is not None and geo >= far and not self._whole(out)
                 and self._network_gap(out) >= far)
 
+    def _velocity_head_warming(self, out: EngineOutput) -> bool:
+        """Whether the velocity head has not had all its frames yet (the engine's ``k_keep``)."""
+        return out.velocity_frames < self.engine.k_keep
+
+    def _surges(self, out: EngineOutput, t_s: float, slow_a: float | None) -> bool:
+        """With ``lead_surge_mps2``: whether the network's lead speed rises faster than that on its
+        ``lead_slowing_window_s`` line (``slow_a``), the velocity head having had all its frames for a
+        whole line."""
+        if self._velocity_head_warming(out):
+            self._speed_whole_since = None
+        elif self._speed_whole_since is None:
+            self._speed_whole_since = t_s
+        whole = (self._speed_whole_since is not None
+                 and t_s - self._speed_whole_since >= self.sup.lead_slowing_window_s - 1e-9)
+        return whole and slow_a is not None and slow_a > self.sup.lead_surge_mps2
+
     def _lead_speed(self, out: EngineOutput, v: float) -> float:
         """The network's lead speed (m/s, at least 0); the ego's ``v`` while the velocity head warms up
         (``speed_warmup``)."""
-        if self.sup.speed_warmup and out.velocity_frames < self.engine.k_keep:
+        if self.sup.speed_warmup and self._velocity_head_warming(out):
             return v
         return max(float(out.lead_speed_mps), 0.0)
 
@@ -739,13 +755,7 @@ class E2EAgent:
         lead_a, slow_a = self._lead_lines = self._lead_speed_lines(lead_v, t_s)
         self._measure_mask_growth(out.mask_cells, t_s)
         starting = self.sup.lead_start_mps2 > 0 and slow_a is not None and slow_a > self.sup.lead_start_mps2
-        if out.velocity_frames < self.engine.k_keep:
-            self._speed_whole_since = None
-        elif self._speed_whole_since is None:
-            self._speed_whole_since = t_s
-        whole_line = (self._speed_whole_since is not None
-                      and t_s - self._speed_whole_since >= self.sup.lead_slowing_window_s - 1e-9)
-        if self.sup.lead_surge_mps2 > 0 and whole_line and slow_a is not None and slow_a > self.sup.lead_surge_mps2:
+        if self.sup.lead_surge_mps2 > 0 and self._surges(out, t_s, slow_a):
             self._surging = True  # (until _comfort sees the command back on the one asked)
         plan = a = self._blend_policy(cmd.accel_mps2, gap_mean, lead_mean, v, net_gap_rate, slow_a) + \
             self._gap_integral(gap_mean, v)
