@@ -1324,3 +1324,55 @@ def test_the_surge_also_lifts_the_pull_away_rise_limit(tiny_config):
     np.testing.assert_allclose(np.diff(fast[9:19]), 0.5 * 0.05, atol=1e-9)
     np.testing.assert_allclose(np.diff(fast[19:]), 2.0 * 0.05, atol=1e-9)
     assert agent.interventions["surge"] == 10
+
+
+def _lateral_accel(steer_rad, v):
+    from fisheye_follow.protocol import EGO_CAR
+    return v * v * np.tan(steer_rad) / EGO_CAR.wheelbase_m
+
+
+def test_the_steering_moves_at_most_so_fast_that_the_lateral_acceleration_changes_at_the_lateral_jerk(tiny_config):
+    agent = _agent(tiny_config, lateral_jerk_mps3=2.0)
+    agent._step_dt, agent.last_cmd = 0.05, Command(accel_mps2=0.0, steer_rad=0.02)
+    swerve = Command(accel_mps2=0.4, steer_rad=-0.3)
+    held = agent._steer_comfort(swerve, 4.0)
+    assert held.accel_mps2 == 0.4  # the longitudinal command is not touched
+    assert _lateral_accel(held.steer_rad, 4.0) - _lateral_accel(0.02, 4.0) == pytest.approx(-2.0 * 0.05)
+    assert agent.interventions["lateral"] == 1
+    faster = agent._steer_comfort(swerve, 8.0)  # at twice the speed a quarter of the steering
+    assert 0.02 - faster.steer_rad == pytest.approx(0.25 * (0.02 - held.steer_rad), rel=0.01)
+    within = Command(accel_mps2=0.4, steer_rad=0.025)
+    assert agent._steer_comfort(within, 4.0) == within and agent.interventions["lateral"] == 2
+    assert agent._steer_comfort(swerve, 0.2) == swerve  # at rest the steering asks no lateral acceleration
+    agent._step_dt = None  # the first step
+    assert agent._steer_comfort(swerve, 4.0) == swerve
+    off = _agent(tiny_config)
+    off._step_dt, off.last_cmd = 0.05, Command(accel_mps2=0.0, steer_rad=0.02)
+    assert off._steer_comfort(swerve, 4.0) == swerve and off.interventions["lateral"] == 0
+
+
+def test_a_step_in_the_planned_steering_is_ramped_at_the_lateral_jerk_through_the_agent_s_step(tiny_config):
+    """A follower whose steering steps from 0 to -0.2 rad while the car cruises at 4 m/s: with the field the
+    commanded lateral acceleration changes by at most 2 m/s^3 * 0.05 s a step until it gets there."""
+    from fisheye_follow.agents.base import Observation
+    from fisheye_follow.sim.odometry import OdometryReading
+
+    def steering(agent, n=40, v=4.0, dt=0.05):
+        agent._ground_x = None  # the network's pose only
+        out = []
+        for k in range(n):
+            t = dt * k
+            agent.engine.step = lambda *a, **kw: _lead_seen_at(agent, (4.0 + 0.5 * v + 3.6, 0.0), v=v)
+            agent.follower.command = lambda *a, k=k, **kw: Command(accel_mps2=0.0, steer_rad=0.0 if k < 10 else -0.2)
+            out.append(agent.step(Observation(image=None, t_s=t, odometry=OdometryReading(
+                t=t, pose_odom=(v * t, 0.0, 0.0), speed_mps=v, yaw_rate_radps=0.0))).steer_rad)
+        return np.array(out)
+
+    free, ramped = steering(_agent(tiny_config)), steering(limited := _agent(tiny_config, lateral_jerk_mps3=2.0))
+    assert free[10] == -0.2  # without the field: as the follower asks
+    steps = np.diff(_lateral_accel(ramped, 4.0))
+    assert np.all(steps >= -2.0 * 0.05 - 1e-9) and steps.min() == pytest.approx(-0.1)
+    assert ramped[9] == 0.0 and ramped[-1] == pytest.approx(-0.2)  # ramped from the step on, then as asked
+    ramping = int(np.sum(ramped[10:] > -0.2 + 1e-9))
+    assert ramping == int(np.ceil(-_lateral_accel(-0.2, 4.0) / 0.1)) - 1  # every step but the last held back
+    assert limited.interventions["lateral"] == ramping

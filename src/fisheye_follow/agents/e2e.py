@@ -43,7 +43,9 @@ car until the velocity head compares frames its whole interval apart (the first 
 Comfort, off by default: with ``comfort_jerk_mps3`` the command of a moving car changes at most that fast
 (the expert's jerk limit), except that the gap, the time-to-collision or a hard-braking lead brake it at once
 (and the step after, it is as asked); with ``comfort_release_mps3`` a brake a rule set is released faster,
-and with ``stop_taper_jerk_mps3`` the car brakes into a stop on a jerk-bounded curve.
+and with ``stop_taper_jerk_mps3`` the car brakes into a stop on a jerk-bounded curve. With
+``lateral_jerk_mps3`` the steering moves at most so fast that the lateral acceleration it asks changes at
+that rate.
 
 A lateral aid, off by default and on in the shipped file's settings: with ``trail_blend`` the car
 steers on the path the lead drove as the agent saw it (the lead's positions kept in the odometry
@@ -242,6 +244,13 @@ class SupervisorConfig:
     # on the route's pull-aways and where the head's reading scattered at dusk, night and in rain (UJ/km route
     # 3.9 against 3.4, dusk 7.1 against 4.6; the Intel Xeon of session 36). 0: off
     surge_jerk_mps3: float = 5.0
+    lateral_jerk_mps3: float = 0.0  # >0: the steering command moves at most so fast that the lateral
+    # acceleration it asks at the car's speed, v^2 tan(steer) / wheelbase, changes by no more than this per
+    # second (no limit at rest). Where the lead had stood at a stop, its trail kinks sideways as the network's
+    # lateral reading drifts once it drives off (0.42 and 0.24 m over half a metre, route seeds 0 and 1 at the
+    # second stop); the car reaches the kink 3.5 m later at 4 m/s, and pure pursuit, 2.7 m ahead of the pose
+    # 0.2 s on, stepped the steering from 0 to -0.30 rad in 0.15 s: 4.3 m/s^3, two lateral jerk events (the
+    # expert's lateral jerk on the route is at most 2.3 m/s^3, session 37). 0: off
     gap_integral_gain: float = 0.0  # >0: m/s^2 added per metre-second of the averaged gap used beyond
     # d*(v): integral gap feedback, which the proportional blend lacks. The plan asks for a little
     # acceleration at a steady gap, and the blend balanced it 0.19 m inside d* (route seed 0, the lead
@@ -447,7 +456,8 @@ class E2EAgent:
         self._trail.reset()
         self.last_seen_t: float | None = None
         self.last_cmd = Command(0.0, 0.0)
-        self.interventions = {"ttc_or_gap": 0, "lead_lost": 0, "fault": 0, "trail_gate": 0, "surge": 0}
+        self.interventions = {"ttc_or_gap": 0, "lead_lost": 0, "fault": 0, "trail_gate": 0, "surge": 0,
+                              "lateral": 0}
         self.last_output: EngineOutput | None = None
         self.last_steer_path: np.ndarray | None = None  # (M, 2) ego frame, with trail_blend (pictures, traces)
         self.last_gap_m: float | None = None
@@ -477,6 +487,8 @@ class E2EAgent:
         self._lead_lines: tuple = (None, None)  # this step's _lead_speed_lines (m/s^2), for traces
         self._asked_mps2: float | None = None  # this step's guarded command before _comfort (m/s^2), for traces
         self._surging = False  # lead_surge_mps2: the lead surges away, or the command has not caught up since
+        self._step_t: float | None = None  # the last step's time, and the time since the one before it (s) ...
+        self._step_dt: float | None = None  # ... for lateral_jerk_mps3 (None: the first step)
         self._speed_whole_since: float | None = None  # since when the velocity head has had all its frames
         self._recent: list[tuple[float, float, float, float]] = []  # (t_s, gap used, lead speed, lateral
         # lead position) over estimate_window_s
@@ -491,6 +503,8 @@ class E2EAgent:
         out = self.engine.step(obs.image, obs.t_s, odo.pose_odom, (odo.speed_mps, odo.yaw_rate_radps))
         self.last_output = out
         self._asked_mps2, self._lead_lines = None, (None, None)  # (set again where the rules run)
+        self._step_dt = None if self._step_t is None else obs.t_s - self._step_t
+        self._step_t = obs.t_s
         v = float(odo.speed_mps) if np.isfinite(odo.speed_mps) else 0.0
         yaw_rate = float(odo.yaw_rate_radps) if np.isfinite(odo.yaw_rate_radps) else 0.0
         self._extend_trail(out, obs)
@@ -523,7 +537,7 @@ class E2EAgent:
                                        self.sup.lost_decel_mps2)
             cmd = self._guard(cmd, out, v, obs.t_s)
             self._asked_mps2 = cmd.accel_mps2
-            cmd = self._comfort(cmd, v)
+            cmd = self._steer_comfort(self._comfort(cmd, v), v)
         self.last_cmd = cmd
         return cmd
 
@@ -877,6 +891,23 @@ class E2EAgent:
             self.interventions["surge"] += 1  # a step the surge let rise faster than the limits would
         self._surging = self._surging and a < wanted - 1e-9
         return cmd if a == cmd.accel_mps2 else Command(accel_mps2=a, steer_rad=cmd.steer_rad)
+
+    def _steer_comfort(self, cmd: Command, v: float) -> Command:
+        """With ``lateral_jerk_mps3``: the steering moved from the last command's no farther than lets the
+        lateral acceleration it asks at ``v`` (m/s) change at that rate; each step it holds back counts as a
+        ``lateral`` intervention."""
+        jerk, dt = self.sup.lateral_jerk_mps3, self._step_dt
+        if jerk <= 0.0 or dt is None or dt <= 0.0 or v < STANDING_MPS:
+            return cmd
+        k = EGO_CAR.wheelbase_m / (v * v)  # tan(steer) per m/s^2 of lateral acceleration
+        before = math.tan(self.last_cmd.steer_rad)
+        step = jerk * dt * k
+        wanted = math.tan(cmd.steer_rad)
+        if abs(wanted - before) <= step:
+            return cmd
+        self.interventions["lateral"] += 1
+        steer = math.atan(before + math.copysign(step, wanted - before))
+        return Command(accel_mps2=cmd.accel_mps2, steer_rad=steer)
 
     def _stop_taper(self, v: float, v_ahead: float) -> tuple[float, float] | None:
         """The stop taper's braking at ``v`` (m/s^2, positive) and the distance braking on it takes to rest
