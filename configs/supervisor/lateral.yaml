@@ -2,7 +2,9 @@
 # steering command moves at most so fast that the lateral acceleration it asks, v^2 tan(steer) / wheelbase,
 # changes by 2 m/s^3): at the route's second stop the lead's trail kinks sideways where the lead had stood,
 # and pure pursuit stepped the steering from 0 to -0.30 rad in 0.15 s as the car drove over it (two
-# lateral jerk events, route seeds 0 and 1 at 241.6 s, session 37).
+# lateral jerk events, route seeds 0 and 1 at 241.6 s, session 37). Measured and not shipped: the route's UJ
+# fell from 3.4 to 2.1/km, but in the dusk route's roundabout (seed 0) the lagging steering overshot, the car
+# swung 2.7 m off the lead's path and hit a car (BENCHMARKS.md, "A kink in the trail", session 37).
 gap_growth_mps: 3.0
 geometric_agree_fraction: 0.5
 geometric_max_m: 5.0

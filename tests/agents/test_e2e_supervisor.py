@@ -1376,3 +1376,21 @@ def test_a_step_in_the_planned_steering_is_ramped_at_the_lateral_jerk_through_th
     ramping = int(np.sum(ramped[10:] > -0.2 + 1e-9))
     assert ramping == int(np.ceil(-_lateral_accel(-0.2, 4.0) / 0.1)) - 1  # every step but the last held back
     assert limited.interventions["lateral"] == ramping
+
+
+def test_the_car_steers_on_the_trail_averaged_along_its_length_with_trail_smooth_m(tiny_config):
+    """A trail that steps 0.4 m sideways 5 m ahead: the steer path follows the step at once without the
+    field, and with it eases across, the same 3 m of averaging as the control function."""
+    from fisheye_follow.control.pure_pursuit import points_along_path, smoothed_path
+
+    x = np.arange(0.0, 12.01, 0.5)
+    trail = np.stack([x, np.where(x < 5.0, 0.0, -0.4)], 1)  # oldest first, the lead at its end
+    plan = np.stack([0.9 * np.arange(1, 11), np.zeros(10)], 1)
+    dist = 0.9 * np.arange(1, 11)
+    raw = _agent(tiny_config, trail_blend=1.0)._steer_path(plan, trail)
+    smooth = _agent(tiny_config, trail_blend=1.0, trail_smooth_m=3.0)._steer_path(plan, trail)
+    np.testing.assert_allclose(raw, points_along_path(trail, dist))
+    np.testing.assert_allclose(smooth, points_along_path(smoothed_path(trail, 3.0), dist))
+    k = int(np.argmax(np.abs(np.diff(raw[:, 1]))))  # the segment of the step
+    assert abs(raw[k + 1, 1] - raw[k, 1]) > 0.3 and abs(smooth[k + 1, 1] - smooth[k, 1]) < 0.2
+    assert smooth[-1, 1] == pytest.approx(-0.4)  # past the window, on the trail again

@@ -84,3 +84,23 @@ def test_jerk_limit():
     assert jerk_limited(0.0, 3.0, 0.05, 2.0) == 0.1
     assert jerk_limited(0.0, -3.0, 0.05, 2.0) == -0.1
     assert jerk_limited(1.0, 1.05, 0.05, 2.0) == 1.05
+
+
+def test_a_smoothed_path_softens_a_kink_keeps_its_ends_and_leaves_a_line_and_a_wide_circle_nearly_alone():
+    from fisheye_follow.control.pure_pursuit import smoothed_path
+
+    x = np.arange(0.0, 10.01, 0.5)
+    line = np.stack([x, 0.3 * x], 1)
+    np.testing.assert_allclose(smoothed_path(line, 3.0), line, atol=1e-12)  # a straight line stays
+    step = np.stack([x, np.where(x < 5.0, 0.0, 0.4)], 1)  # 0.4 m sideways within half a metre
+    soft = smoothed_path(step, 3.0)
+    np.testing.assert_array_equal(soft[[0, -1]], step[[0, -1]])  # the ends stay
+    rise = np.diff(soft[:, 1])
+    assert rise.max() < 0.4 / 3 + 1e-9 and rise.min() >= -1e-12  # spread over the window, still monotone
+    assert soft[3, 1] == 0.0 and soft[-4, 1] == pytest.approx(0.4)  # a window away the kink is not felt
+    th = np.arange(0.0, np.pi, 0.5 / 8.0)  # a half circle of 8 m radius, points 0.5 m apart
+    circle = 8.0 * np.stack([np.sin(th), 1.0 - np.cos(th)], 1)
+    r = np.hypot(smoothed_path(circle, 3.0)[:, 0], smoothed_path(circle, 3.0)[:, 1] - 8.0)
+    assert np.all(r <= 8.0 + 1e-9) and r.min() > 8.0 - 0.07  # cut inside by less than 7 cm
+    assert smoothed_path(step, 0.0) is not None and np.array_equal(smoothed_path(step, 0.0), step)
+    np.testing.assert_array_equal(smoothed_path(step[:2], 3.0), step[:2])

@@ -51,7 +51,8 @@ A lateral aid, off by default and on in the shipped file's settings: with ``trai
 steers on the path the lead drove as the agent saw it (the lead's positions kept in the odometry
 frame: the network's distance, on the network's bearing near the axis and the mask's off it), not
 on the plan's path, which runs parallel to the lead's path and cuts the turns. With ``trail_gate_m``
-a position that jumps off the trail's recent line is left out of it (a lead cannot jump sideways).
+a position that jumps off the trail's recent line is left out of it (a lead cannot jump sideways); with
+``trail_smooth_m`` the trail is averaged along its length before the car steers on it.
 """
 
 from __future__ import annotations
@@ -62,7 +63,7 @@ from dataclasses import dataclass, fields, replace
 import numpy as np
 
 from ..control.longitudinal import gap_policy_accel, jerk_limited
-from ..control.pure_pursuit import arc_length_to_end, points_along_path
+from ..control.pure_pursuit import arc_length_to_end, points_along_path, smoothed_path
 from ..control.waypoint_follower import WaypointFollower
 from ..protocol import ACTUATOR_LIMITS, EGO_CAR, FOLLOWING_POLICY, STANDING_MPS, straight_gap_m
 from ..runtime.engine import EngineOutput, StreamingEngine
@@ -250,7 +251,10 @@ class SupervisorConfig:
     # lateral reading drifts once it drives off (0.42 and 0.24 m over half a metre, route seeds 0 and 1 at the
     # second stop); the car reaches the kink 3.5 m later at 4 m/s, and pure pursuit, 2.7 m ahead of the pose
     # 0.2 s on, stepped the steering from 0 to -0.30 rad in 0.15 s: 4.3 m/s^3, two lateral jerk events (the
-    # expert's lateral jerk on the route is at most 2.3 m/s^3, session 37). 0: off
+    # expert's lateral jerk on the route is at most 2.3 m/s^3, session 37). At 2 m/s^3 (lateral.yaml) the
+    # route's UJ fell from 3.4 to 2.1/km, but the limit lags the pure-pursuit loop: in the dusk route's
+    # roundabout (seed 0) the steering overshot to -0.53 rad, the car swung 2.7 m off the lead's path, lost
+    # it and hit a car. Not shipped (trail_smooth_m takes the kink out instead). 0: off
     gap_integral_gain: float = 0.0  # >0: m/s^2 added per metre-second of the averaged gap used beyond
     # d*(v): integral gap feedback, which the proportional blend lacks. The plan asks for a little
     # acceleration at a steady gap, and the blend balanced it 0.19 m inside d* (route seed 0, the lead
@@ -336,6 +340,13 @@ class SupervisorConfig:
     # (the camera model's rays; 30-70 degrees off the axis the network's own bearing read 10-35 degrees too
     # near it, and a trail of it lost the lead in the roundabout). The plan runs parallel to the lead's path
     # and cuts turns (up to 1.7 m inside the roundabout). 0: off
+    trail_smooth_m: float = 0.0  # >0: the trail the car steers on is averaged over this much of its length
+    # (control.pure_pursuit.smoothed_path: a spatial filter, no lag). Where the lead had stood at a stop its
+    # trail kinks sideways as the network's lateral reading drifts once the lead drives off and its range
+    # grows (0.42 and 0.24 m within half a metre, route seeds 0 and 1 at the second stop); the car reaches
+    # the kink 3.5 m later at 4 m/s, and pure pursuit stepped the steering from 0 to -0.30 rad in 0.15 s:
+    # 4.3 m/s^3, two lateral jerk events (the expert's lateral jerk on the route is at most 2.3 m/s^3,
+    # session 37). 0: the kept points as they are
     trail_mask_bearing_deg: float = 10.0  # the trail's positions take the network's own bearing of the lead
     # within half this angle of the axis, the mask's beyond it, and a linear mix between: near the axis the
     # network's bearing is within 1 degree, while the mask's largest blob can take in a parked car beside
@@ -615,7 +626,7 @@ class E2EAgent:
         b = self.sup.trail_blend
         plan = np.concatenate([np.zeros((1, 2)), np.asarray(waypoints, np.float64)])
         dist = np.cumsum(np.hypot(*np.diff(plan, axis=0).T))
-        return (1.0 - b) * plan + b * points_along_path(trail, dist)
+        return (1.0 - b) * plan + b * points_along_path(smoothed_path(trail, self.sup.trail_smooth_m), dist)
 
     def _recent_trail(self, odom_pose) -> np.ndarray | None:
         """With ``trail_blend``, the trail in the ego frame, oldest first ``(M, 2)``, back from the lead no

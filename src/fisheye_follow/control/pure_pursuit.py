@@ -88,6 +88,20 @@ def points_along_path(path_xy_ego: np.ndarray, distances_m: np.ndarray) -> np.nd
     return out
 
 
+def smoothed_path(path_xy: np.ndarray, window_m: float) -> np.ndarray:
+    """The polyline ``path_xy (M, 2)`` with each inner point replaced by the mean of the points within
+    ``window_m / 2`` of it along the path (by arc length; near the ends the window shrinks so that it stays
+    symmetric, and the end points stay where they are). A spatial filter: it softens a kink without the lag a
+    filter in time would add. ``window_m <= 0`` or fewer than three points: the path unchanged."""
+    p = np.asarray(path_xy, np.float64).reshape(-1, 2)
+    if window_m <= 0.0 or len(p) < 3:
+        return p
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(p, axis=0).T))])
+    half = np.minimum(np.minimum(0.5 * window_m, s - s[0]), s[-1] - s)  # (M,) 0 at the ends
+    near = np.abs(s[None, :] - s[:, None]) <= half[:, None] + 1e-9  # (M, M) point j within point i's window
+    return (near @ p) / near.sum(1, keepdims=True)
+
+
 def pure_pursuit_steer(target_xy_ego, wheelbase_m: float) -> float:
     """Steering angle (rad, positive left) whose arc from the rear axle passes through the target."""
     x, y = float(target_xy_ego[0]), float(target_xy_ego[1])
