@@ -1,7 +1,8 @@
-# The shipped settings (vel_head.yaml) with the trail the car steers on averaged over 3 m of its length
+# Session 35's shipped settings (vel_head.yaml) with the trail the car steers on averaged over 3 m of its length
 # (trail_smooth_m): at the route's stops the lead's trail kinks sideways where the lead had stood, and
 # pure pursuit stepped the steering from 0 to -0.30 rad in 0.15 s as the car drove over it (lateral jerk
-# events at 76.0 s and 241.6 s on route seed 0, 241.6 s on seed 1, session 37).
+# events at 76.0 s and 241.6 s on route seed 0, 241.6 s on seed 1, session 37). Shipped in session 37: the
+# route's UJ 1.4/km against 3.4, the roundabout's 0 against 6.3 (BENCHMARKS.md, "A kink in the trail").
 gap_growth_mps: 3.0
 geometric_agree_fraction: 0.5
 geometric_max_m: 5.0

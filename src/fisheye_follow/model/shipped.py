@@ -1,8 +1,9 @@
 """The checkpoint that ships inside the package (since session 35): the fp16 weights of ``runs/vel8``,
 session 34's refit of the velocity head of the file shipped before it (``fisheye-follow
 fit-velocity-head``: the head reads the frames 0.1-0.8 s back besides the one 0.5 s back; every other
-weight is that file's, bit for bit), released with the supervisor settings it is measured with,
-``configs/supervisor/vel_head.yaml``.
+weight is that file's, bit for bit), released with the supervisor settings it is measured with:
+``configs/supervisor/vel_head.yaml`` in session 35, ``configs/supervisor/trail_smooth.yaml`` (the same and
+the trail the car steers on averaged over 3 m) since session 37, the same weights bit for bit.
 
 How it was made, from nothing: ``docs/reproduce.md``. The networks shipped before it are kept in the
 repository: ``weights/follownet_cpu_v1.pt`` (sessions 5-15; stage 1 ``configs/cpu.yaml`` and stage 2
