@@ -11,7 +11,10 @@ replay is open loop: the car's states are the recorded run's, so it shows what e
 steering there, not where a run with it would go.
 
     .venv/bin/python benchmarks/trail_kinks.py --scenario route --seed 0 --until 242.5 \\
-        --window 75.5 76.5 --window 241.0 242.5 --smooth 0 2 3 4 --onnx out/onnx_ship
+        --window 75.5 76.5 --window 241.0 242.5 --smooth 0 2 3 4 --onnx out/onnx_ship37
+
+``--supervisor-config`` replaces single fields of the checkpoint's settings (to replay the settings
+shipped before session 37, run the file as it was then: ``--checkpoint``).
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ import argparse
 
 import numpy as np
 
-from fisheye_follow.agents.e2e import load_e2e_agent
+from fisheye_follow.agents.e2e import load_e2e_agent, read_supervisor_fields
 from fisheye_follow.control.pure_pursuit import points_along_path, smoothed_path
 from fisheye_follow.control.waypoint_follower import WaypointFollower
 from fisheye_follow.eval.supervisor_trace import trace_episode
@@ -44,11 +47,15 @@ def main() -> None:
     ap.add_argument("--smooth", type=float, nargs="+", default=[0.0, 2.0, 3.0, 4.0])
     ap.add_argument("--checkpoint", default=None)
     ap.add_argument("--onnx", default=None, help="an export of the checkpoint (exported here when missing)")
+    ap.add_argument("--supervisor-config", default=None,
+                    help="YAML of SupervisorConfig fields replacing the checkpoint's own (configs/supervisor/)")
     args = ap.parse_args()
     import torch
 
     torch.set_num_threads(1)
-    agent = load_e2e_agent(args.checkpoint or shipped_checkpoint(), backend="onnxruntime", onnx_dir=args.onnx)
+    sup = read_supervisor_fields(args.supervisor_config) if args.supervisor_config else True
+    agent = load_e2e_agent(args.checkpoint or shipped_checkpoint(), backend="onnxruntime", onnx_dir=args.onnx,
+                           supervisor=sup)
     steps = []
     step = agent.step
 
