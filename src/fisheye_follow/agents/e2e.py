@@ -247,14 +247,11 @@ class SupervisorConfig:
     surge_jerk_mps3: float = 5.0
     lateral_jerk_mps3: float = 0.0  # >0: the steering command moves at most so fast that the lateral
     # acceleration it asks at the car's speed, v^2 tan(steer) / wheelbase, changes by no more than this per
-    # second (no limit at rest). Where the lead had stood at a stop, its trail kinks sideways as the network's
-    # lateral reading drifts once it drives off (0.42 and 0.24 m over half a metre, route seeds 0 and 1 at the
-    # second stop); the car reaches the kink 3.5 m later at 4 m/s, and pure pursuit, 2.7 m ahead of the pose
-    # 0.2 s on, stepped the steering from 0 to -0.30 rad in 0.15 s: 4.3 m/s^3, two lateral jerk events (the
-    # expert's lateral jerk on the route is at most 2.3 m/s^3, session 37). At 2 m/s^3 (lateral.yaml) the
-    # route's UJ fell from 3.4 to 2.1/km, but the limit lags the pure-pursuit loop: in the dusk route's
-    # roundabout (seed 0) the steering overshot to -0.53 rad, the car swung 2.7 m off the lead's path, lost
-    # it and hit a car. Not shipped (trail_smooth_m takes the kink out instead). 0: off
+    # second (no limit at rest): against the steering's step at the trail's kink trail_smooth_m describes. At
+    # 2 m/s^3 (lateral.yaml, session 37) the route's UJ fell from 3.4 to 2.1/km, but the limit lags the
+    # pure-pursuit loop: in the dusk route's roundabout (seed 0) the steering overshot to -0.53 rad, the car
+    # swung 2.7 m off the lead's path, lost it and hit a car. Not shipped (trail_smooth_m takes the kink out
+    # instead). 0: off
     gap_integral_gain: float = 0.0  # >0: m/s^2 added per metre-second of the averaged gap used beyond
     # d*(v): integral gap feedback, which the proportional blend lacks. The plan asks for a little
     # acceleration at a steady gap, and the blend balanced it 0.19 m inside d* (route seed 0, the lead
@@ -344,8 +341,8 @@ class SupervisorConfig:
     # (control.pure_pursuit.smoothed_path: a spatial filter, no lag). Where the lead had stood at a stop its
     # trail kinks sideways as the network's lateral reading drifts once the lead drives off and its range
     # grows (0.42 and 0.24 m within half a metre, route seeds 0 and 1 at the second stop); the car reaches
-    # the kink 3.5 m later at 4 m/s, and pure pursuit stepped the steering from 0 to -0.30 rad in 0.15 s:
-    # 4.3 m/s^3, two lateral jerk events (the expert's lateral jerk on the route is at most 2.3 m/s^3,
+    # the kink 3.5 m later at 4 m/s, and pure pursuit, 2.7 m ahead of the pose 0.2 s on, stepped the
+    # steering from 0 to -0.30 rad in 0.15 s: 4.3 m/s^3, two lateral jerk events (the expert's lateral jerk on the route is at most 2.3 m/s^3,
     # session 37). At 3 m (trail_smooth.yaml, shipped since session 37) the route's UJ fell from 3.4 to
     # 1.4/km, the roundabout's from 6.3 to 0. 0: the kept points as they are
     trail_mask_bearing_deg: float = 10.0  # the trail's positions take the network's own bearing of the lead
