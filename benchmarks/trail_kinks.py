@@ -4,9 +4,9 @@ Drives the agent (the shipped file, or ``--checkpoint``; onnxruntime on one thre
 until ``--until`` and, at every step inside the ``--window`` spans, keeps the trail it steers on (ego
 frame), its plan and the car's speed and yaw rate. For each step it prints the trail's largest sideways
 step between neighbouring kept points (a kink; m) within the first 8 m ahead; then, replaying the
-follower on the recorded states with the trail averaged over each ``--smooth`` length
-(:func:`~fisheye_follow.control.pure_pursuit.smoothed_path`, 0: as kept), the largest change per second
-of the lateral acceleration the steering asks, ``v^2 tan(steer) / wheelbase`` (m/s^3), per span. The
+follower on the recorded states along the agent's own steer path with the trail averaged over each
+``--smooth`` length (``trail_smooth_m``; 0: as kept), the largest change per second of the lateral
+acceleration the steering asks, ``v^2 tan(steer) / wheelbase`` (m/s^3), per span. The
 replay is open loop: the car's states are the recorded run's, so it shows what each trail asks of the
 steering there, not where a run with it would go.
 
@@ -20,12 +20,11 @@ shipped before session 37, run the file as it was then: ``--checkpoint``).
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 
 import numpy as np
 
 from fisheye_follow.agents.e2e import load_e2e_agent, read_supervisor_fields
-from fisheye_follow.control.pure_pursuit import points_along_path, smoothed_path
-from fisheye_follow.control.waypoint_follower import WaypointFollower
 from fisheye_follow.eval.supervisor_trace import trace_episode
 from fisheye_follow.model.shipped import shipped_checkpoint
 from fisheye_follow.protocol import EGO_CAR
@@ -70,7 +69,6 @@ def main() -> None:
 
     agent.step = recording
     trace_episode(agent, args.scenario, args.seed, until_s=args.until)
-    follower = WaypointFollower()
     t = np.array([s[0] for s in steps])
     v = np.array([s[1] for s in steps])
     print("| t (s) | v (m/s) | steer (rad) | largest sideways step within 8 m (m) |\n|---|---|---|---|")
@@ -79,12 +77,9 @@ def main() -> None:
     print("\n| trail averaged over (m) | " + " | ".join(f"{a:.1f}-{b:.1f} s" for a, b in args.window) +
           " |\n|---|" + "---|" * len(args.window))
     for w in args.smooth:
-        steer = []
-        for _, speed, yaw_rate, trail, wp, _ in steps:
-            plan = np.concatenate([np.zeros((1, 2)), wp])
-            dist = np.cumsum(np.hypot(*np.diff(plan, axis=0).T))
-            path = points_along_path(smoothed_path(trail, w), dist)
-            steer.append(follower.command(wp, speed, yaw_rate, path).steer_rad)
+        agent.sup = replace(agent.sup, trail_smooth_m=w)  # the agent's own steer path, averaged over w
+        steer = [agent.follower.command(wp, speed, yaw_rate, agent._steer_path(wp, trail)).steer_rad
+                 for _, speed, yaw_rate, trail, wp, _ in steps]
         a_lat = v ** 2 * np.tan(np.array(steer)) / EGO_CAR.wheelbase_m
         cells = []
         for a, b in args.window:
