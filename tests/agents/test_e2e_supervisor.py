@@ -1079,6 +1079,36 @@ def test_a_lead_speed_rising_faster_than_the_limit_is_fed_forward_at_any_speed(t
     assert agent._lead_speed_lines(4.0 + 1.5 * 0.6, 0.6)[1] == pytest.approx(1.5)
 
 
+def test_a_lead_speed_falling_faster_than_the_limit_is_fed_forward_too(tiny_config):
+    from fisheye_follow.control.longitudinal import gap_policy_accel
+
+    plan, gap, v, rate = 0.0, 6.9, 5.5, -0.3  # cruising at d*, the lead 0.3 m/s slower (the gap's rate)
+
+    def blended(lead_accel, lead_v=v + rate):
+        return plan + 0.75 * (gap_policy_accel(gap, v, lead_v, lead_accel)[0] - plan)
+
+    agent = _agent(tiny_config, policy_blend=0.75, lead_fall_ff_mps2=0.7)
+    assert agent._blend_policy(plan, gap, v + rate, v, rate, -1.0) == pytest.approx(blended(-1.0))
+    assert blended(-1.0) < blended(0.0) - 0.5  # it brakes sooner behind a lead slowing into a stop
+    assert agent._blend_policy(plan, gap, v + rate, v, rate, -0.6) == pytest.approx(blended(0.0))  # scatter
+    assert agent._blend_policy(plan, gap, v + rate, v, rate, 1.0) == pytest.approx(blended(0.0))  # a rise: no
+    off = _agent(tiny_config, policy_blend=0.75)
+    assert off._blend_policy(plan, gap, v + rate, v, rate, -1.0) == pytest.approx(blended(0.0))
+    both = _agent(tiny_config, policy_blend=0.75, lead_fall_ff_mps2=0.7, lead_rise_ff_mps2=0.7)
+    assert both._blend_policy(plan, gap, v + rate, v, rate, 1.0) == pytest.approx(blended(1.0))
+    assert both._blend_policy(plan, gap, v + rate, v, rate, -1.0) == pytest.approx(blended(-1.0))
+    # faded: whole while the car is as fast as the lead or faster, half when 0.25 m/s slower, gone at 0.5
+    faded = _agent(tiny_config, policy_blend=0.75, lead_fall_ff_mps2=0.7, lead_fall_ff_fade_mps=0.5)
+    assert faded._blend_policy(plan, gap, v + rate, v, rate, -1.0) == pytest.approx(blended(-1.0))
+    assert faded._blend_policy(plan, gap, v + 0.25, v, 0.25, -1.0) == pytest.approx(blended(-0.5, v + 0.25))
+    assert faded._blend_policy(plan, gap, v + 0.6, v, 0.6, -1.0) == pytest.approx(blended(0.0, v + 0.6))
+    # the slow line is fitted for it alone
+    agent._guard(Command(0.0, 0.0), _at_gap(gap, 5.0), v=v, t_s=0.0)
+    for k in range(1, 12):
+        agent._guard(Command(0.0, 0.0), _at_gap(gap, 5.0 - 1.2 * 0.05 * k), v=v, t_s=0.05 * k)
+    assert agent._lead_speed_lines(5.0 - 1.2 * 0.6, 0.6)[1] == pytest.approx(-1.2)
+
+
 def test_the_standstill_hold_lets_go_once_the_lead_s_speed_rises_on_its_line(tiny_config):
     hold = dict(lead_standing_mps=0.5, standstill_hold_gap_m=5.0, standstill_hold_mps2=0.3,
                 lead_slowing_window_s=1.0, **_OTHER_RULES_QUIET)

@@ -166,6 +166,17 @@ class SupervisorConfig:
     # was +1.1 m/s^2 a second after the lead's start and the gap grew 2.3 m beyond d* (accel_10_20 seed 1,
     # session 29); in cruise the line's slope scatters by 0.23 m/s^2 and passed 0.7 in 61 of 5,217 steps
     # (route seed 0). 0: off
+    lead_fall_ff_mps2: float = 0.0  # >0 (with policy_blend on): the same for a network lead speed falling on
+    # that line faster than this: fed forward to the gap law as the lead's (negative) acceleration. Behind
+    # the route's leads slowing at 1.2 m/s^2 into a stop the command was -0.2 m/s^2 for a second after the
+    # lead began to slow and the car came 1.57 m inside d* (route seed 0 at 230.5 s, session 38). At 0.7
+    # the car braked sooner (1.17 m inside there) but kept braking on the line's lag as the lead came to
+    # rest and stood 0.9 m beyond d*, and then lagged the lead's start (+1.75 m): route seeds 0-1 e_long
+    # 0.34 / 1.75 and 0.33 / 1.89 m against 0.28 / 1.57 and 0.31 / 1.42. Measured, not shipped
+    # (configs/supervisor/fall_ff.yaml; BENCHMARKS.md, "The lead's fall fed forward"). 0: off
+    lead_fall_ff_fade_mps: float = 0.0  # >0: the fall's feed-forward fades out linearly as the car gets
+    # slower than the lead's speed (the law's), gone when this much slower. At 0.5: route seeds 0-1 0.34 /
+    # 1.49 and 0.30 / 1.88 m, no better (fall_ff_fade.yaml); 0: no fade
     lead_start_mps2: float = 0.0  # >0: the standstill hold also lets go once that slope is above this
     # (a lead that starts): on route seed 0's trace the 1-s slope of a standing lead's network speed stayed
     # within 0.22 m/s^2 (202 steps, both stops) and passed 0.3 0.3-0.55 s after the lead started, while the
@@ -835,7 +846,7 @@ class E2EAgent:
         alone while the rate is not known yet; the faster of the two below ``pull_away_below_mps`` once the
         standstill hold has held the car; then also ``pull_away_blend`` and ``pull_away_lead_accel``, with
         ``lead_rise_mps2`` the slope of the network's lead speed over ``lead_slowing_window_s``, which
-        ``lead_rise_ff_mps2`` feeds forward at any speed)."""
+        ``lead_rise_ff_mps2`` feeds forward at any speed, and a fall beyond ``lead_fall_ff_mps2`` too)."""
         if self.sup.policy_blend <= 0:
             return plan_mps2
         # the lead's speed as the ego's plus the rate of the network's gap: the network's own lead speed
@@ -853,6 +864,12 @@ class E2EAgent:
         rise_ff = self.sup.lead_rise_ff_mps2
         if rise_ff > 0 and lead_rise_mps2 is not None and lead_rise_mps2 > rise_ff:
             lead_accel = max(lead_accel, lead_rise_mps2)
+        fall_ff = self.sup.lead_fall_ff_mps2
+        if fall_ff > 0 and lead_rise_mps2 is not None and lead_rise_mps2 < -fall_ff:
+            # faded out as the car gets slower than the lead: it has braked ahead of the lead enough
+            fade = self.sup.lead_fall_ff_fade_mps
+            share_ff = 1.0 if fade <= 0 else min(max(1.0 + (v - lead_speed) / fade, 0.0), 1.0)
+            lead_accel = min(lead_accel, share_ff * lead_rise_mps2)
         law, _ = gap_policy_accel(gap_mean_m, v, lead_speed, lead_accel)
         return plan_mps2 + share * (law - plan_mps2)
 
@@ -951,7 +968,7 @@ class E2EAgent:
         if self.sup.lead_brake_mps2 > 0:
             self._lead_speeds, lead_a = _windowed_rate(self._lead_speeds, t_s, lead_v, self.sup.lead_brake_window_s)
         if (self.sup.lead_slowing_mps2 > 0 or self.sup.pull_away_lead_accel or self.sup.lead_start_mps2 > 0
-                or self.sup.lead_rise_ff_mps2 > 0):
+                or self.sup.lead_rise_ff_mps2 > 0 or self.sup.lead_fall_ff_mps2 > 0):
             self._lead_speeds_slow, slow_a = _windowed_rate(self._lead_speeds_slow, t_s, lead_v,
                                                             self.sup.lead_slowing_window_s)
         return lead_a, slow_a
