@@ -1,6 +1,6 @@
 # trail_smooth.yaml (the shipped settings) with a fall of the network's lead speed on its 1-s line faster
 # than 0.7 m/s^2 fed forward to the gap law (lead_fall_ff_mps2). Measured in session 38, not shipped: on
-# route seeds 0-1 the car braked sooner into the stops but stood 0.9 m beyond d* and lagged the lead's
+# route seeds 0-1 the car braked sooner into the stops but stood 0.9-1.0 m beyond d* and lagged the lead's
 # start (BENCHMARKS.md, "The lead's fall fed forward").
 gap_growth_mps: 3.0
 geometric_agree_fraction: 0.5

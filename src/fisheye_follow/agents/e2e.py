@@ -170,8 +170,8 @@ class SupervisorConfig:
     # that line faster than this: fed forward to the gap law as the lead's (negative) acceleration. Behind
     # the route's leads slowing at 1.2 m/s^2 into a stop the command was -0.2 m/s^2 for a second after the
     # lead began to slow and the car came 1.57 m inside d* (route seed 0 at 230.5 s, session 38). At 0.7
-    # the car braked sooner (1.17 m inside there) but kept braking on the line's lag as the lead came to
-    # rest and stood 0.9 m beyond d*, and then lagged the lead's start (+1.75 m): route seeds 0-1 e_long
+    # the car braked sooner (1.17 m inside there) but went on braking once it was slower than the lead and
+    # beyond d*, stood 0.9 m beyond d*, and then lagged the lead's start (+1.75 m): route seeds 0-1 e_long
     # 0.34 / 1.75 and 0.33 / 1.89 m against 0.28 / 1.57 and 0.31 / 1.42. Measured, not shipped
     # (configs/supervisor/fall_ff.yaml; BENCHMARKS.md, "The lead's fall fed forward"). 0: off
     lead_fall_ff_fade_mps: float = 0.0  # >0: the fall's feed-forward fades out linearly as the car gets
