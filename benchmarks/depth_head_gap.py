@@ -42,6 +42,7 @@ def drive(agent, scenario: str, seed: int, until_s: float) -> list[dict]:
     from fisheye_follow.eval.closed_loop import run_episode
     from fisheye_follow.model.geometry import feature_rays_vehicle
     from fisheye_follow.protocol import EGO_CAR, straight_gap_m
+    from fisheye_follow.sim.odometry import relative_pose
 
     backend = agent.engine.backend
     net = backend.net
@@ -67,9 +68,7 @@ def drive(agent, scenario: str, seed: int, until_s: float) -> list[dict]:
         if out is None or out.lead_pose is None or "keep" not in last:
             return
         ego, lead = info.ego, info.lead
-        c, s = math.cos(ego.yaw_rad), math.sin(ego.yaw_rad)
-        dx, dy = lead.x_m - ego.x_m, lead.y_m - ego.y_m
-        lx, ly = c * dx + s * dy, -s * dx + c * dy  # the lead's rear axle in the ego frame
+        lx, ly, _ = relative_pose(ego.pose, lead.pose)  # the lead's rear axle in the ego frame
         keep = last["keep"]
         row = {"t_s": info.t_s, "gap": info.gap_m, "straight_gap": straight_gap_m(lx, ly),
                "bearing_deg": math.degrees(math.atan2(ly, lx)), "cells": int(keep.sum()),
