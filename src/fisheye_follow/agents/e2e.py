@@ -353,9 +353,10 @@ class SupervisorConfig:
     # trail kinks sideways as the network's lateral reading drifts once the lead drives off and its range
     # grows (0.42 and 0.24 m within half a metre, route seeds 0 and 1 at the second stop); the car reaches
     # the kink 3.5 m later at 4 m/s, and pure pursuit, 2.7 m ahead of the pose 0.2 s on, stepped the
-    # steering from 0 to -0.30 rad in 0.15 s: 4.3 m/s^3, two lateral jerk events (the expert's lateral jerk on the route is at most 2.3 m/s^3,
-    # session 37). At 3 m (trail_smooth.yaml, shipped since session 37) the route's UJ fell from 3.4 to
-    # 1.4/km, the roundabout's from 6.3 to 0. 0: the kept points as they are
+    # steering from 0 to -0.30 rad in 0.15 s: 4.3 m/s^3, two lateral jerk events (the expert's lateral
+    # jerk on the route is at most 2.3 m/s^3, session 37). At 3 m (trail_smooth.yaml, shipped since
+    # session 37) the route's UJ fell from 3.4 to 1.4/km, the roundabout's from 6.3 to 0. 0: the kept
+    # points as they are
     trail_mask_bearing_deg: float = 10.0  # the trail's positions take the network's own bearing of the lead
     # within half this angle of the axis, the mask's beyond it, and a linear mix between: near the axis the
     # network's bearing is within 1 degree, while the mask's largest blob can take in a parked car beside
