@@ -52,8 +52,8 @@ def drive(agent, scenario: str, seed: int, until_s: float) -> list[dict]:
     last = {}
     encode = backend.encode
 
-    def encode_and_keep(image):
-        out = encode(image)
+    def encode_and_keep(image, keep_filter=None):
+        out = encode(image, keep_filter)
         last["p"] = out["depth_logits"].float().softmax(1)[0].numpy()  # (D, Hf, Wf)
         last["keep"] = out["keep"][0].numpy() & valid
         return out

@@ -104,7 +104,7 @@ def compare(reference: Path, candidate: Path, frames: np.ndarray) -> dict:
             t0 = time.perf_counter()
             res[j] = (a, b)[j].run(None, feed)
             times[j].append(time.perf_counter() - t0)
-        (bev_a, _, keep_a), (bev_b, _, keep_b) = res
+        (bev_a, _, keep_a, *_), (bev_b, _, keep_b, *_) = res
         for j, k in enumerate((keep_a, keep_b)):
             cells[j].append(int(k.sum()))
         differing.append(int((keep_a != keep_b).sum()))

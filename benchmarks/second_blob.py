@@ -48,7 +48,7 @@ def picture(checkpoint, onnx_dir, scenario: str, seed: int, times_s: list[float]
     import torch
 
     from fisheye_follow.agents.e2e import load_e2e_agent
-    from fisheye_follow.agents.mask_range import largest_blob
+    from fisheye_follow.model.mask_blob import largest_blob
     from fisheye_follow.eval.closed_loop import run_episode
     from fisheye_follow.protocol import straight_gap_m
     from fisheye_follow.viz.frames import grid, label, mask_overlay, write_png

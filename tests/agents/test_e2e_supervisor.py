@@ -1424,3 +1424,36 @@ def test_the_car_steers_on_the_trail_averaged_along_its_length_with_trail_smooth
     k = int(np.argmax(np.abs(np.diff(raw[:, 1]))))  # the segment of the step
     assert abs(raw[k + 1, 1] - raw[k, 1]) > 0.3 and abs(smooth[k + 1, 1] - smooth[k, 1]) < 0.2
     assert smooth[-1, 1] == pytest.approx(-0.4)  # past the window, on the trail again
+
+
+def test_lift_largest_blob_has_the_agents_network_lift_the_largest_blob_alone(tiny_config):
+    """``lift_largest_blob`` is the engine's: the agent's network lifts only the mask's largest blob."""
+    from fisheye_follow.agents.base import Observation
+    from fisheye_follow.model.mask_blob import keep_largest_blob, largest_blob
+    from fisheye_follow.sim.odometry import OdometryReading
+
+    assert _agent(tiny_config).engine.keep_filter is None
+    agent = _agent(tiny_config, lift_largest_blob=True)
+    assert agent.engine.keep_filter is keep_largest_blob
+    net = agent.engine.backend.net
+    rng = np.random.default_rng(0)
+    images = [rng.integers(0, 255, (96, 128, 3)).astype(np.uint8) for _ in range(3)]
+    with torch.no_grad():  # the random head's logits centred on the threshold: about half the cells kept
+        x = torch.from_numpy(images[0]).permute(2, 0, 1).float()[None] / 255
+        net.mask_head[-1].bias -= net.encode_frame(x)["mask_logits"][0][net.cell_valid].median()
+    lifted = []
+    real = agent.engine.backend.encode
+
+    def encode(image, keep_filter=None):
+        out = real(image, keep_filter)
+        lifted.append((net.mask_keep(out["mask_logits"])[0].numpy(), out["keep"][0].numpy()))
+        return out
+
+    agent.engine.backend.encode = encode
+    for k, image in enumerate(images):
+        odo = OdometryReading(t=0.05 * k, pose_odom=(0.2 * k, 0.0, 0.0), speed_mps=4.0, yaw_rate_radps=0.0)
+        agent.step(Observation(image=image, t_s=0.05 * k, odometry=odo))
+    assert len(lifted) == 3
+    for whole, kept in lifted:
+        assert kept.sum() < whole.sum()  # the mask held more than one blob
+        np.testing.assert_array_equal(kept, largest_blob(whole))

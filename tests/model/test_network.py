@@ -88,6 +88,30 @@ def test_mask_removes_non_lead_features_from_the_bev(make):
     assert (res[0] - res[1]).abs().max() > 1e-3
 
 
+def test_a_keep_filter_lifts_only_the_cells_it_keeps(make):
+    """The engine's ``lift_largest_blob`` hands encode_frame a filter of the binarised mask: the BEV is
+    then the one of the filtered mask, and the dropped cells' features do not reach it."""
+    net, m = make()
+    net.cfg = replace(m, mask_threshold=0.0)  # every lens cell kept: the filter has cells to drop
+    images = torch.rand(2, 3, 96, 128)
+    hf, wf = net.feature_size
+
+    def left_half(keep):
+        out = keep.clone()
+        out[..., wf // 2:] = False
+        return out
+
+    with torch.no_grad():
+        whole = net.encode_frame(images)
+        got = net.encode_frame(images, keep_filter=left_half)
+        ref = net.encode_frame(images, gt_mask=left_half(whole["keep"]).float())
+    assert got["keep"].sum() < whole["keep"].sum() and got["keep"].sum() > 0
+    torch.testing.assert_close(got["keep"], left_half(whole["keep"]))
+    torch.testing.assert_close(got["bev"], ref["bev"])
+    assert (got["bev"] - whole["bev"]).abs().max() > 1e-3
+    torch.testing.assert_close(got["mask_logits"], whole["mask_logits"])
+
+
 def test_empty_mask_gives_an_empty_bev_and_perception_only_has_no_planner(make):
     net, _ = make()
     hf, wf = net.feature_size

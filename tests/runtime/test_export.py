@@ -20,6 +20,7 @@ from fisheye_follow.camera import default_rig  # noqa: E402
 from fisheye_follow.cli import main  # noqa: E402
 from fisheye_follow.model.config import config_from_dict  # noqa: E402
 from fisheye_follow.model.geometry import masked_voxel_pool  # noqa: E402
+from fisheye_follow.model.mask_blob import keep_largest_blob, largest_blob  # noqa: E402
 from fisheye_follow.model.network import FollowNet  # noqa: E402
 from fisheye_follow.model.train import save_checkpoint  # noqa: E402
 from fisheye_follow.runtime.engine import StreamingEngine  # noqa: E402
@@ -97,8 +98,9 @@ def test_both_graphs_match_pytorch(exported):
     assert (out / "frame_encoder.onnx").stat().st_size > 0 and (out / "fusion_planner.onnx").stat().st_size > 0
     assert json.loads((out / "export.json").read_text())["parity"] == report["parity"]
     rows = {(r["part"], r["output"]): r for r in report["parity"]}
-    assert set(rows) == {("frame_encoder", "bev"), ("frame_encoder", "mask_logits"), ("fusion_planner", "poses"),
-                         ("fusion_planner", "speed"), ("fusion_planner", "waypoints")}
+    assert set(rows) == {("frame_encoder", "bev"), ("frame_encoder", "mask_logits"), ("frame_encoder", "cell_features"),
+                         ("frame_encoder", "depth_prob"), ("fusion_planner", "poses"), ("fusion_planner", "speed"),
+                         ("fusion_planner", "waypoints")}
     for r in rows.values():
         assert r["max_abs_diff"] <= PARITY_ATOL, r
     assert rows[("frame_encoder", "bev")]["max_abs_ref"] > 1e-3  # a non-trivial BEV was compared
@@ -130,6 +132,34 @@ def test_engine_on_onnxruntime_plans_like_pytorch(net, exported):
     # faults are the engine's, whatever the backend
     black = eng_o.step(np.zeros((96, 128, 3), np.uint8), 10.0, (0.0, 0.0, 0.0))
     assert black.waypoints is None and "image black" in black.faults
+
+
+def test_onnxruntime_pools_the_bev_again_when_only_the_largest_blob_is_lifted(net, exported):
+    """With the engine's ``lift_largest_blob`` the ONNX backend pools the BEV of the filtered mask from the
+    graph's cell features and depth: the same BEV as PyTorch's encode_frame with the same filter."""
+    out, _ = exported
+    ort_backend = OrtBackend(out, threads=1)
+    dropped = 0
+    for img, _, _ in frames(6, seed=5):
+        x = torch.from_numpy(img).permute(2, 0, 1).float()[None] / 255
+        with torch.no_grad():
+            ref = net.encode_frame(x, keep_filter=keep_largest_blob)
+            whole = net.encode_frame(x)
+        got = ort_backend.encode(x, keep_largest_blob)
+        torch.testing.assert_close(got["keep"], ref["keep"])
+        torch.testing.assert_close(got["bev"], ref["bev"], atol=PARITY_ATOL, rtol=0)
+        dropped += int(whole["keep"].sum() - ref["keep"].sum())
+    assert dropped > 0  # the mask held more than one blob: the BEV was pooled again
+
+
+@pytest.mark.parametrize("lift_largest_blob", [False, True])
+def test_the_engine_lifts_the_largest_blob_alone_when_asked(net, exported, lift_largest_blob):
+    out, _ = exported
+    eng = StreamingEngine(OrtBackend(out, threads=1), lift_largest_blob=lift_largest_blob)
+    for img, t, pose in frames(3, seed=5):
+        o = eng.step(img, t, pose)
+        assert o.mask_cells == o.keep.sum() > 0
+        assert (largest_blob(o.keep) == o.keep).all() == lift_largest_blob
 
 
 def test_perception_only_single_frame_network_exports(tmp_path):

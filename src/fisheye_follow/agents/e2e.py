@@ -53,6 +53,9 @@ frame: the network's distance, on the network's bearing near the axis and the ma
 on the plan's path, which runs parallel to the lead's path and cuts the turns. With ``trail_gate_m``
 a position that jumps off the trail's recent line is left out of it (a lead cannot jump sideways); with
 ``trail_smooth_m`` the trail is averaged along its length before the car steers on it.
+
+A perception aid, off by default: with ``lift_largest_blob`` the network lifts only the mask's largest
+blob into the BEV (the engine's setting), not a stray second blob beside the lead's.
 """
 
 from __future__ import annotations
@@ -65,12 +68,13 @@ import numpy as np
 from ..control.longitudinal import gap_policy_accel, jerk_limited
 from ..control.pure_pursuit import arc_length_to_end, points_along_path, smoothed_path
 from ..control.waypoint_follower import WaypointFollower
+from ..model.mask_blob import largest_blob
 from ..protocol import ACTUATOR_LIMITS, EGO_CAR, FOLLOWING_POLICY, STANDING_MPS, straight_gap_m
 from ..runtime.engine import EngineOutput, StreamingEngine
 from ..sim.vehicle_dynamics import Command
 from .base import Observation
-from .mask_range import (blob_bearing, cell_azimuths, largest_blob, mask_ground_range, nearest_ground_cell,
-                         on_bearing, row_step, upsampled_mask)
+from .mask_range import (blob_bearing, cell_azimuths, mask_ground_range, nearest_ground_cell, on_bearing, row_step,
+                         upsampled_mask)
 from .planner import LeadTrail, PlannerConfig
 
 ROLLING_MPS = 0.05  # above this the car still rolls (the taper and the lost-lead braking act; below: at rest)
@@ -116,6 +120,10 @@ class SupervisorConfig:
     # the lead is not the lead: a pedestrian beside the car, a zebra crossing at dusk, each stopped a car
     # 9-14 m behind). The gap used before keeps a real lead that closes in: a network that reads a close
     # lead metres too far (the shipped one read 6-8 m at 1-3 m) would otherwise have it left out; 0: always used
+    lift_largest_blob: bool = False  # the network lifts only the mask's largest 8-connected blob (the
+    # lead) into the BEV, not every kept cell (StreamingEngine's lift_largest_blob): at dusk a second blob on
+    # a lit building face was pooled with the lead and pulled the network's gap to 2.8 m for 5.3 (dusk seed 0,
+    # session 38). False: every kept cell, as the network was trained
     range_substride: int = 0  # >0: range on the mask logits bilinearly upsampled to cells of this many
     # pixels (the rows of the feature stride are 1.8 m apart at 4-6 m); 0: on the feature cells
     geometric_max_bearing_deg: float = 0.0  # >0: the geometric range is used only for a mask whose largest
@@ -453,7 +461,7 @@ class E2EAgent:
                  supervisor: SupervisorConfig = SupervisorConfig()):
         """``net``: a FollowNet or a streaming-engine backend (see :class:`StreamingEngine`)."""
         self.name = name
-        self.engine = StreamingEngine(net, device, amp_dtype)
+        self.engine = StreamingEngine(net, device, amp_dtype, lift_largest_blob=supervisor.lift_largest_blob)
         if supervisor.enabled and not self.engine.cfg.use_mask:
             from ..errors import FisheyeFollowError
 

@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 
+from ..model.mask_blob import largest_blob
 from ..protocol import EGO_CAR
 
 
@@ -55,18 +56,6 @@ def upsampled_mask(mask_logits: np.ndarray, keep: np.ndarray, size_hw: tuple[int
     near = ndimage.binary_dilation(keep, structure=np.ones((3, 3), bool))
     near = np.repeat(np.repeat(near, h // hf, axis=0), w // wf, axis=1)
     return (up >= np.log(threshold / (1.0 - threshold))) & near
-
-
-def largest_blob(keep: np.ndarray) -> np.ndarray:
-    """``(Hf, Wf)`` bool: the largest 8-connected group of kept cells (the lead; a mask also keeps
-    stray cells elsewhere in the image, which must not set the geometric range)."""
-    from scipy import ndimage
-
-    labels, n = ndimage.label(keep, structure=np.ones((3, 3), bool))
-    if n <= 1:
-        return keep
-    sizes = np.bincount(labels.ravel())[1:]
-    return labels == (int(np.argmax(sizes)) + 1)
 
 
 def _cell_rays(cfg, stride: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

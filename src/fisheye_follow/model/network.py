@@ -158,18 +158,22 @@ class FollowNet(nn.Module):
         return (torch.sigmoid(mask_logits.detach()) >= self.cfg.mask_threshold) & self.cell_valid[None]
 
     def encode_frame(self, images: torch.Tensor, gt_mask: torch.Tensor | None = None,
-                     use_gt: torch.Tensor | None = None) -> dict:
+                     use_gt: torch.Tensor | None = None, keep_filter=None) -> dict:
         """Images ``(B, 3, H, W)`` in [0, 1] -> BEV ``(B, C', NX, NY)`` plus the per-cell heads.
 
         ``gt_mask (B, Hf, Wf)``: lift with this mask instead of the predicted one (teacher forcing
         early in training); ``use_gt (B,)`` bool picks, per image, the ground truth (True) or the
-        prediction. Returns ``bev``, ``depth_logits (B, D, Hf, Wf)``, ``mask_logits (B, Hf, Wf)`` and
+        prediction. ``keep_filter``: a function of the binarised predicted mask ``(B, Hf, Wf)`` bool
+        giving the cells to lift (at inference, :func:`~fisheye_follow.model.mask_blob.keep_largest_blob`).
+        Returns ``bev``, ``depth_logits (B, D, Hf, Wf)``, ``mask_logits (B, Hf, Wf)`` and
         ``keep (B, Hf, Wf)`` (the binarised mask actually used).
         """
         feats = self.features(images)
         depth_logits = self.depth_head(feats)
         mask_logits = self.mask_head(feats)[:, 0]
         keep = self.mask_keep(mask_logits)
+        if keep_filter is not None:
+            keep = keep_filter(keep)
         if self.cfg.use_mask and gt_mask is not None:
             gt = (gt_mask >= 0.5) & self.cell_valid[None]
             keep = gt if use_gt is None else torch.where(use_gt[:, None, None], gt, keep)

@@ -29,6 +29,7 @@ from ..sampling import make_sampler
 from ..sim.odometry import relative_pose, transform_points
 from ..model.config import frames_back
 from ..model.image_input import network_input
+from ..model.mask_blob import keep_largest_blob
 from ..model.network import FollowNet
 
 FRAME_DT_S = 0.05
@@ -75,10 +76,11 @@ class TorchBackend:
         return torch.autocast(self.device.type, dtype=self.amp_dtype or torch.float32,
                               enabled=self.amp_dtype is not None)
 
-    def encode(self, image: torch.Tensor) -> dict:
-        """``image (1, 3, H, W)`` in [0, 1] -> ``bev (1, C, NX, NY)`` float32, ``keep (1, Hf, Wf)`` bool, ..."""
+    def encode(self, image: torch.Tensor, keep_filter=None) -> dict:
+        """``image (1, 3, H, W)`` in [0, 1] -> ``bev (1, C, NX, NY)`` float32, ``keep (1, Hf, Wf)`` bool, ...;
+        ``keep_filter``: as for :meth:`FollowNet.encode_frame`."""
         with self._autocast():
-            enc = self.net.encode_frame(image)
+            enc = self.net.encode_frame(image, keep_filter=keep_filter)
         return {**enc, "bev": enc["bev"].float()}
 
     def fuse_and_plan(self, bev_current, bev_history, history_rel, bev_velocity, velocity_rel,
@@ -90,11 +92,17 @@ class TorchBackend:
 
 class StreamingEngine:
     """``net``: a :class:`FollowNet` (run on PyTorch) or a backend object with ``cfg``, ``device``,
-    ``encode(image) -> {bev, mask_logits, keep}`` and ``fuse_and_plan(...) -> {poses, speed[, waypoints]}``
-    (:class:`TorchBackend`, or :class:`~fisheye_follow.runtime.export.OrtBackend` for onnxruntime)."""
+    ``encode(image, keep_filter=None) -> {bev, mask_logits, keep}`` and ``fuse_and_plan(...) -> {poses,
+    speed[, waypoints]}`` (:class:`TorchBackend`, or :class:`~fisheye_follow.runtime.export.OrtBackend` for
+    onnxruntime).
+
+    ``lift_largest_blob``: lift only the mask's largest 8-connected blob into the BEV (the lead), not every
+    kept cell: a stray second blob (a lit building face at dusk) is otherwise pooled with the lead and
+    pulls the network's lead estimate towards it. Off: the network as trained (it lifted every kept cell).
+    """
 
     def __init__(self, net, device: str | torch.device = "cpu", amp_dtype=None,
-                 lost_after_s: float = 0.5):
+                 lost_after_s: float = 0.5, lift_largest_blob: bool = False):
         self.backend = TorchBackend(net, device, amp_dtype) if isinstance(net, torch.nn.Module) else net
         self.net = getattr(self.backend, "net", None)  # the PyTorch network, when there is one
         self.device = torch.device(self.backend.device)
@@ -106,6 +114,7 @@ class StreamingEngine:
         self.sampler = make_sampler(m.sampler, m.n_history, m.sampler_sigma_m,
                                     frames_back(m.fixed_interval_s, FRAME_DT_S, at_least=1))
         self.lost_after_s = lost_after_s
+        self.keep_filter = keep_largest_blob if lift_largest_blob else None
         self.reset()
 
     def reset(self) -> None:
@@ -154,7 +163,7 @@ class StreamingEngine:
         self.frame_id += 1
         fid = self.frame_id
         odom = tuple(float(v) for v in odom_pose)
-        enc = self.backend.encode(network_input(image, self.cfg.image_size, self.device))
+        enc = self.backend.encode(network_input(image, self.cfg.image_size, self.device), self.keep_filter)
         bev = enc["bev"][0]  # (C, NX, NY)
         self._store(fid, bev, odom)
         # history from the queue, on the last estimate of the lead (one frame of lag)

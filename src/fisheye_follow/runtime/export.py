@@ -5,7 +5,11 @@
 
 * ``frame_encoder.onnx`` (:class:`FrameEncoder`): ``image (1, 3, H, W)`` float in [0, 1] ->
   ``bev (1, C', NX, NY)``, ``mask_logits (1, Hf, Wf)``, ``keep (1, Hf, Wf)`` uint8 (the binarised mask
-  that was lifted). The training code's :func:`~fisheye_follow.model.geometry.masked_voxel_pool`
+  that was lifted), and what the lifting was made of: ``cell_features (1, C', Hf, Wf)`` (the masked
+  features after the 1x1 reduction) and ``depth_prob (1, D, Hf, Wf)``. With a ``keep_filter`` (the
+  engine's ``lift_largest_blob``) that drops cells, :class:`OrtBackend` pools the BEV again from those
+  two, on the filtered mask, with the training code's sparse pooling and the export's
+  ``frustum_index.npy``. The training code's :func:`~fisheye_follow.model.geometry.masked_voxel_pool`
   gathers the kept cells with ``nonzero`` (a data-dependent shape); the graph uses
   :class:`DensePool` instead: every frustum point that falls in the grid (a fixed set, known from the
   camera) is weighted by its depth probability and its *masked* feature and summed into its BEV cell
@@ -48,14 +52,17 @@ import torch.nn as nn
 
 from ..errors import FisheyeFollowError
 from ..model.config import ModelConfig, as_plain, config_from_dict
-from ..model.geometry import BevGrid
+from ..model.geometry import BevGrid, masked_voxel_pool
 from ..model.network import FollowNet
 
-FORMAT = "fisheye-follow-onnx-2"  # 2: the pooling is a segment sum (1: a racy ScatterND)
+FORMAT = "fisheye-follow-onnx-3"  # 3: the encoder also gives the cells it lifted (2: the pooling is a segment
+# sum; 1: a racy ScatterND)
 META_FILE = "export.json"
 LOCK_FILE = ".export.lock"  # ensure_onnx holds it (flock) while it checks and exports
 ENCODER_FILE = "frame_encoder.onnx"
 PLANNER_FILE = "fusion_planner.onnx"
+FRUSTUM_FILE = "frustum_index.npy"  # (Hf * Wf, D) int64: the BEV cell of every (feature cell, depth bin)
+ENCODER_OUTPUTS = ["bev", "mask_logits", "keep", "cell_features", "depth_prob"]
 DEFAULT_OPSET = 17  # grid_sample needs 16; 17 is the lowest with LayerNormalization, kept for headroom
 #: parity of an ONNX output with PyTorch: |onnx - torch| <= ATOL + RTOL * max|torch|
 ATOL, RTOL = 1e-4, 1e-4
@@ -137,11 +144,12 @@ class FrameEncoder(nn.Module):
         keep = net.mask_keep(mask_logits)
         masked = feats * keep[:, None].to(feats.dtype)
         depth_prob = depth_logits.softmax(1)
-        if self.reduce_first:  # per-point weights and a bias-free 1x1 conv commute: pool fewer channels
-            bev = self.pool(net.bev_reduce(masked), depth_prob)
+        cells = net.bev_reduce(masked)  # bias-free 1x1: it commutes with the per-point weights of the pooling
+        if self.reduce_first:  # pool fewer channels
+            bev = self.pool(cells, depth_prob)
         else:
             bev = net.bev_reduce(self.pool(masked, depth_prob))
-        return bev, mask_logits, keep.to(torch.uint8)
+        return bev, mask_logits, keep.to(torch.uint8), cells, depth_prob
 
 
 class FusionPlanner(nn.Module):
@@ -211,9 +219,9 @@ class RecordingBackend:
         self.encode_inputs: list[torch.Tensor] = []
         self.plan_inputs: list[tuple] = []
 
-    def encode(self, image):
+    def encode(self, image, keep_filter=None):
         self.encode_inputs.append(image.detach().cpu().clone())
-        return self.inner.encode(image)
+        return self.inner.encode(image, keep_filter)
 
     def fuse_and_plan(self, bev_current, bev_history, history_rel, bev_velocity, velocity_rel, ego_motion=None,
                       bev_velocity_extra=(), velocity_extra_rel=()):
@@ -370,8 +378,8 @@ def export_onnx(source, out_dir, frames=None, n_frames: int = 12, scenario: str 
     planner = FusionPlanner(net, n_hist).eval()
     t0 = time.perf_counter()
     with torch.no_grad():
-        _torch_export(enc, (rec.encode_inputs[0],), out / ENCODER_FILE, ["image"], ["bev", "mask_logits", "keep"],
-                      opset)
+        _torch_export(enc, (rec.encode_inputs[0],), out / ENCODER_FILE, ["image"], ENCODER_OUTPUTS, opset)
+        np.save(out / FRUSTUM_FILE, net.frustum_index.cpu().numpy().astype(np.int64))
         feed0 = _plan_feed(n_hist, rec.plan_inputs[0])
         _torch_export(planner, tuple(torch.from_numpy(feed0[k]) for k in planner.input_names), out / PLANNER_FILE,
                       planner.input_names, planner.output_names, opset)
@@ -393,15 +401,18 @@ def export_onnx(source, out_dir, frames=None, n_frames: int = 12, scenario: str 
     with torch.no_grad():
         for x in rec.encode_inputs:
             ref = net.encode_frame(x)
-            bev, logits, keep = s_enc.run(None, {"image": x.numpy()})
+            bev, logits, keep, cells, depth_prob = s_enc.run(None, {"image": x.numpy()})
             keep = torch.from_numpy(keep.astype(bool))
             differ = keep != ref["keep"]
             if differ.any():  # a logit at the threshold: compare the BEVs on the same (ONNX) mask
                 keep_mismatch += int(differ.sum())
                 keep_margin = max(keep_margin, float((ref["mask_logits"][differ] - thr_logit).abs().max()))
                 ref = {**ref, "bev": net.encode_frame(x, gt_mask=keep.float())["bev"]}
+            ref_cells = net.bev_reduce(net.features(x) * keep[:, None].float())
             note(_diff_row("frame_encoder", "bev", bev, ref["bev"]))
             note(_diff_row("frame_encoder", "mask_logits", logits, ref["mask_logits"]))
+            note(_diff_row("frame_encoder", "cell_features", cells, ref_cells))
+            note(_diff_row("frame_encoder", "depth_prob", depth_prob, ref["depth_logits"].softmax(1)))
         for inputs in rec.plan_inputs:
             ref = net.fuse_and_plan(*inputs)
             got = dict(zip(planner.output_names, s_plan.run(None, _plan_feed(n_hist, inputs))))
@@ -417,7 +428,7 @@ def export_onnx(source, out_dir, frames=None, n_frames: int = 12, scenario: str 
         "format": FORMAT, "opset": opset, "model": as_plain(cfg), "n_history": n_hist,
         "files": {"frame_encoder": ENCODER_FILE, "fusion_planner": PLANNER_FILE},
         "inputs": {"frame_encoder": ["image"], "fusion_planner": planner.input_names},
-        "outputs": {"frame_encoder": ["bev", "mask_logits", "keep"], "fusion_planner": planner.output_names},
+        "outputs": {"frame_encoder": ENCODER_OUTPUTS, "fusion_planner": planner.output_names},
         "checked_on": {"frames": len(rec.encode_inputs), "plan_calls": len(rec.plan_inputs),
                        "kept_cells_first_frame": kept},
         "parity": rows, "keep_mismatch_cells": keep_mismatch, "keep_mismatch_max_margin": keep_margin,
@@ -499,17 +510,30 @@ class OrtBackend:
         self.cfg = config_from_dict({"model": info["model"]}, str(meta)).model
         self.n_history = int(info["n_history"])
         self.device = torch.device("cpu")
-        for f in (ENCODER_FILE, PLANNER_FILE):
+        for f in (ENCODER_FILE, PLANNER_FILE, FRUSTUM_FILE):
             if not (d / f).exists():
                 raise FisheyeFollowError(f"{d / f}: missing (re-run fisheye-follow export)")
         self.encoder = _ort_session(d / ENCODER_FILE, threads)
         self.planner = _ort_session(d / PLANNER_FILE, threads)
         self.plan_outputs = info["outputs"]["fusion_planner"]
+        self.frustum_index = torch.from_numpy(np.load(d / FRUSTUM_FILE))
+        m = self.cfg
+        self.grid = BevGrid(m.bev_x_m[0], m.bev_x_m[1], m.bev_y_m[0], m.bev_y_m[1], m.bev_cell_m)
 
-    def encode(self, image: torch.Tensor) -> dict:
-        bev, logits, keep = self.encoder.run(None, {"image": np.ascontiguousarray(image.cpu().numpy(), np.float32)})
-        return {"bev": torch.from_numpy(bev), "mask_logits": torch.from_numpy(logits),
-                "keep": torch.from_numpy(keep.astype(bool))}
+    def encode(self, image: torch.Tensor, keep_filter=None) -> dict:
+        """As :meth:`TorchBackend.encode`; a ``keep_filter`` that drops cells has the BEV pooled again, here,
+        from the graph's ``cell_features`` and ``depth_prob`` on the cells it keeps."""
+        bev, logits, keep, cells, depth_prob = self.encoder.run(
+            None, {"image": np.ascontiguousarray(image.cpu().numpy(), np.float32)})
+        keep = torch.from_numpy(keep.astype(bool))
+        bev = torch.from_numpy(bev)
+        if keep_filter is not None:
+            lifted = keep_filter(keep)
+            if not torch.equal(lifted, keep):
+                keep = lifted
+                bev = masked_voxel_pool(torch.from_numpy(cells), torch.from_numpy(depth_prob), keep,
+                                        self.frustum_index, self.grid)
+        return {"bev": bev, "mask_logits": torch.from_numpy(logits), "keep": keep}
 
     def fuse_and_plan(self, bev_current, bev_history, history_rel, bev_velocity, velocity_rel,
                       ego_motion=None, bev_velocity_extra=(), velocity_extra_rel=()) -> dict:
