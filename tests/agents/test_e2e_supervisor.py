@@ -1453,7 +1453,7 @@ def test_lift_largest_blob_has_the_agents_network_lift_the_largest_blob_alone(ti
     for k, image in enumerate(images):
         odo = OdometryReading(t=0.05 * k, pose_odom=(0.2 * k, 0.0, 0.0), speed_mps=4.0, yaw_rate_radps=0.0)
         agent.step(Observation(image=image, t_s=0.05 * k, odometry=odo))
-    assert len(lifted) == 3
+    assert len(lifted) == 3 and agent.interventions["second_blob"] == 3
     for whole, kept in lifted:
         assert kept.sum() < whole.sum()  # the mask held more than one blob
         np.testing.assert_array_equal(kept, largest_blob(whole))

@@ -147,6 +147,7 @@ def test_onnxruntime_pools_the_bev_again_when_only_the_largest_blob_is_lifted(ne
             whole = net.encode_frame(x)
         got = ort_backend.encode(x, keep_largest_blob)
         torch.testing.assert_close(got["keep"], ref["keep"])
+        assert int(got["dropped_cells"][0]) == int(ref["dropped_cells"][0]) == int(whole["keep"].sum() - ref["keep"].sum())
         torch.testing.assert_close(got["bev"], ref["bev"], atol=PARITY_ATOL, rtol=0)
         dropped += int(whole["keep"].sum() - ref["keep"].sum())
     assert dropped > 0  # the mask held more than one blob: the BEV was pooled again
@@ -160,6 +161,7 @@ def test_the_engine_lifts_the_largest_blob_alone_when_asked(net, exported, lift_
         o = eng.step(img, t, pose)
         assert o.mask_cells == o.keep.sum() > 0
         assert (largest_blob(o.keep) == o.keep).all() == lift_largest_blob
+        assert (o.dropped_cells > 0) == lift_largest_blob
 
 
 def test_perception_only_single_frame_network_exports(tmp_path):

@@ -486,7 +486,7 @@ class E2EAgent:
         self.last_seen_t: float | None = None
         self.last_cmd = Command(0.0, 0.0)
         self.interventions = {"ttc_or_gap": 0, "lead_lost": 0, "fault": 0, "trail_gate": 0, "surge": 0,
-                              "lateral": 0}
+                              "lateral": 0, "second_blob": 0}  # second_blob: steps lift_largest_blob left one out
         self.last_output: EngineOutput | None = None
         self.last_steer_path: np.ndarray | None = None  # (M, 2) ego frame, with trail_blend (pictures, traces)
         self.last_gap_m: float | None = None
@@ -531,6 +531,7 @@ class E2EAgent:
         odo = obs.odometry
         out = self.engine.step(obs.image, obs.t_s, odo.pose_odom, (odo.speed_mps, odo.yaw_rate_radps))
         self.last_output = out
+        self.interventions["second_blob"] += out.dropped_cells > 0
         self._asked_mps2, self._lead_lines = None, (None, None)  # (set again where the rules run)
         self._step_dt = None if self._step_t is None else obs.t_s - self._step_t
         self._step_t = obs.t_s

@@ -165,22 +165,27 @@ class FollowNet(nn.Module):
         early in training); ``use_gt (B,)`` bool picks, per image, the ground truth (True) or the
         prediction. ``keep_filter``: a function of the binarised predicted mask ``(B, Hf, Wf)`` bool
         giving the cells to lift (at inference, :func:`~fisheye_follow.model.mask_blob.keep_largest_blob`).
-        Returns ``bev``, ``depth_logits (B, D, Hf, Wf)``, ``mask_logits (B, Hf, Wf)`` and
-        ``keep (B, Hf, Wf)`` (the binarised mask actually used).
+        Returns ``bev``, ``depth_logits (B, D, Hf, Wf)``, ``mask_logits (B, Hf, Wf)``,
+        ``keep (B, Hf, Wf)`` (the binarised mask actually used) and ``dropped_cells (B,)`` (the predicted
+        mask's cells that ``keep_filter`` left out; zeros without it).
         """
         feats = self.features(images)
         depth_logits = self.depth_head(feats)
         mask_logits = self.mask_head(feats)[:, 0]
         keep = self.mask_keep(mask_logits)
+        dropped = torch.zeros(keep.shape[0], dtype=torch.long, device=keep.device)
         if keep_filter is not None:
-            keep = keep_filter(keep)
+            lifted = keep_filter(keep)
+            dropped = (keep & ~lifted).sum((1, 2))
+            keep = lifted
         if self.cfg.use_mask and gt_mask is not None:
             gt = (gt_mask >= 0.5) & self.cell_valid[None]
             keep = gt if use_gt is None else torch.where(use_gt[:, None, None], gt, keep)
         masked = feats * keep[:, None].to(feats.dtype)  # S_hat (.) F, the hard mask carries no gradient
         depth_prob = depth_logits.float().softmax(1)
         bev = self.bev_reduce(masked_voxel_pool(masked.float(), depth_prob, keep, self.frustum_index, self.grid))
-        return {"bev": bev, "depth_logits": depth_logits, "mask_logits": mask_logits, "keep": keep}
+        return {"bev": bev, "depth_logits": depth_logits, "mask_logits": mask_logits, "keep": keep,
+                "dropped_cells": dropped}
 
     # ------------------------------------------------------------------ over time
     def fuse_and_plan(self, bev_current: torch.Tensor, bev_history: list[torch.Tensor],

@@ -52,6 +52,7 @@ class EngineOutput:
     velocity_frames: int = 0  # frames back to the oldest the velocity head compared: the engine's
     # ``k_keep`` once that many have been seen, fewer at the start (0: the current frame with itself),
     # where the head, trained on the whole interval, reads the lead's speed that fraction of the truth
+    dropped_cells: int = 0  # the mask's cells that lift_largest_blob left out of the BEV (other blobs)
 
 
 @dataclass
@@ -92,7 +93,7 @@ class TorchBackend:
 
 class StreamingEngine:
     """``net``: a :class:`FollowNet` (run on PyTorch) or a backend object with ``cfg``, ``device``,
-    ``encode(image, keep_filter=None) -> {bev, mask_logits, keep}`` and ``fuse_and_plan(...) -> {poses,
+    ``encode(image, keep_filter=None) -> {bev, mask_logits, keep, dropped_cells}`` and ``fuse_and_plan(...) -> {poses,
     speed[, waypoints]}`` (:class:`TorchBackend`, or :class:`~fisheye_follow.runtime.export.OrtBackend` for
     onnxruntime).
 
@@ -189,7 +190,8 @@ class StreamingEngine:
         self.lead_distance = float(np.hypot(pose[0], pose[1]))
         self._evict(ids, vel_id)
         return EngineOutput(wps, pose, speed, int(keep.sum()), ids, faults, keep,
-                            bev.abs().sum(0).cpu().numpy(), logits, fid - min([vel_id, *extra_ids]))
+                            bev.abs().sum(0).cpu().numpy(), logits, fid - min([vel_id, *extra_ids]),
+                            int(enc["dropped_cells"][0]))
 
     # ------------------------------------------------------------------ the cache
     def _past_id(self, fid: int, k: int) -> int:

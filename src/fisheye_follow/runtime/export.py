@@ -527,13 +527,15 @@ class OrtBackend:
             None, {"image": np.ascontiguousarray(image.cpu().numpy(), np.float32)})
         keep = torch.from_numpy(keep.astype(bool))
         bev = torch.from_numpy(bev)
+        dropped = torch.zeros(keep.shape[0], dtype=torch.long)
         if keep_filter is not None:
             lifted = keep_filter(keep)
-            if not torch.equal(lifted, keep):
+            dropped = (keep & ~lifted).sum((1, 2))
+            if dropped.any():
                 keep = lifted
                 bev = masked_voxel_pool(torch.from_numpy(cells), torch.from_numpy(depth_prob), keep,
                                         self.frustum_index, self.grid)
-        return {"bev": bev, "mask_logits": torch.from_numpy(logits), "keep": keep}
+        return {"bev": bev, "mask_logits": torch.from_numpy(logits), "keep": keep, "dropped_cells": dropped}
 
     def fuse_and_plan(self, bev_current, bev_history, history_rel, bev_velocity, velocity_rel,
                       ego_motion=None, bev_velocity_extra=(), velocity_extra_rel=()) -> dict:
