@@ -1,5 +1,5 @@
 # The shipped settings (trail_smooth.yaml) with only the mask's largest blob lifted into the BEV
-# (lift_largest_blob): at dusk a second blob on a lit building face right of the road was pooled with the lead
+# (lift_blob: largest): at dusk a second blob on a lit building face right of the road was pooled with the lead
 # and the network's gap read 2.78 m for 5.3 (dusk seed 0 at 245.65 s, session 38).
 gap_growth_mps: 3.0
 geometric_agree_fraction: 0.5
@@ -37,4 +37,4 @@ range_rate_near_only: true
 comfort_release_from_mps2: 3.5
 lead_hard_brake_steady: true
 trail_smooth_m: 3.0
-lift_largest_blob: true
+lift_blob: largest

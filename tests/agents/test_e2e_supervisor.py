@@ -1426,14 +1426,15 @@ def test_the_car_steers_on_the_trail_averaged_along_its_length_with_trail_smooth
     assert smooth[-1, 1] == pytest.approx(-0.4)  # past the window, on the trail again
 
 
-def test_lift_largest_blob_has_the_agents_network_lift_the_largest_blob_alone(tiny_config):
-    """``lift_largest_blob`` is the engine's: the agent's network lifts only the mask's largest blob."""
+def test_lift_blob_largest_has_the_agents_network_lift_the_largest_blob_alone(tiny_config):
+    """``lift_blob`` is the engine's: with ``"largest"`` the agent's network lifts only the mask's largest
+    blob."""
     from fisheye_follow.agents.base import Observation
     from fisheye_follow.model.mask_blob import keep_largest_blob, largest_blob
     from fisheye_follow.sim.odometry import OdometryReading
 
     assert _agent(tiny_config).engine.keep_filter is None
-    agent = _agent(tiny_config, lift_largest_blob=True)
+    agent = _agent(tiny_config, lift_blob="largest")
     assert agent.engine.keep_filter is keep_largest_blob
     net = agent.engine.backend.net
     rng = np.random.default_rng(0)

@@ -91,6 +91,8 @@ def test_a_supervisor_config_file_sets_the_e2e_supervisor_and_the_run_identity(m
                                          ("min_gap_m: near\n", "min_gap_m must be a number"),
                                          ("range_substride: 1.5\n", "range_substride must be an integer"),
                                          ("range_rate_weighted: 1\n", "range_rate_weighted must be true or false"),
+                                         ("lift_blob: biggest\n", "lift_blob must be one of all, largest, tracked"),
+                                         ("lift_blob: true\n", "lift_blob must be one of"),
                                          ("- 1\n", "expected a mapping")])
 def test_a_bad_supervisor_config_file_is_an_error(tmp_path, text, match):
     from fisheye_follow.agents.e2e import load_supervisor_config

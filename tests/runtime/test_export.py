@@ -153,15 +153,20 @@ def test_onnxruntime_pools_the_bev_again_when_only_the_largest_blob_is_lifted(ne
     assert dropped > 0  # the mask held more than one blob: the BEV was pooled again
 
 
-@pytest.mark.parametrize("lift_largest_blob", [False, True])
-def test_the_engine_lifts_the_largest_blob_alone_when_asked(net, exported, lift_largest_blob):
+@pytest.mark.parametrize("lift_blob", ["all", "largest", "tracked"])
+def test_the_engine_lifts_one_blob_alone_when_asked(net, exported, lift_blob):
     out, _ = exported
-    eng = StreamingEngine(OrtBackend(out, threads=1), lift_largest_blob=lift_largest_blob)
+    eng = StreamingEngine(OrtBackend(out, threads=1), lift_blob=lift_blob)
+    one_blob = lift_blob != "all"
     for img, t, pose in frames(3, seed=5):
         o = eng.step(img, t, pose)
         assert o.mask_cells == o.keep.sum() > 0
-        assert (largest_blob(o.keep) == o.keep).all() == lift_largest_blob
-        assert (o.dropped_cells > 0) == lift_largest_blob
+        assert (largest_blob(o.keep) == o.keep).all() == one_blob
+        assert (o.dropped_cells > 0) == one_blob
+    if lift_blob == "tracked":  # a new episode starts a new track
+        assert eng.keep_filter.last is not None
+        eng.reset()
+        assert eng.keep_filter.last is None
 
 
 def test_perception_only_single_frame_network_exports(tmp_path):

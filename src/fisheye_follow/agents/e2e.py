@@ -54,8 +54,9 @@ on the plan's path, which runs parallel to the lead's path and cuts the turns. W
 a position that jumps off the trail's recent line is left out of it (a lead cannot jump sideways); with
 ``trail_smooth_m`` the trail is averaged along its length before the car steers on it.
 
-A perception aid, off by default: with ``lift_largest_blob`` the network lifts only the mask's largest
-blob into the BEV (the engine's setting), not a stray second blob beside the lead's.
+A perception aid, off by default: ``lift_blob`` (the engine's setting) has the network lift only one of
+the mask's blobs into the BEV, the largest or the one tracked from frame to frame, not a stray second
+blob beside the lead's.
 """
 
 from __future__ import annotations
@@ -68,7 +69,7 @@ import numpy as np
 from ..control.longitudinal import gap_policy_accel, jerk_limited
 from ..control.pure_pursuit import arc_length_to_end, points_along_path, smoothed_path
 from ..control.waypoint_follower import WaypointFollower
-from ..model.mask_blob import largest_blob
+from ..model.mask_blob import LIFT_BLOB_MODES, largest_blob
 from ..protocol import ACTUATOR_LIMITS, EGO_CAR, FOLLOWING_POLICY, STANDING_MPS, straight_gap_m
 from ..runtime.engine import EngineOutput, StreamingEngine
 from ..sim.vehicle_dynamics import Command
@@ -120,10 +121,10 @@ class SupervisorConfig:
     # the lead is not the lead: a pedestrian beside the car, a zebra crossing at dusk, each stopped a car
     # 9-14 m behind). The gap used before keeps a real lead that closes in: a network that reads a close
     # lead metres too far (the shipped one read 6-8 m at 1-3 m) would otherwise have it left out; 0: always used
-    lift_largest_blob: bool = False  # the network lifts only the mask's largest 8-connected blob (the
-    # lead) into the BEV, not every kept cell (StreamingEngine's lift_largest_blob): at dusk a second blob on
-    # a lit building face was pooled with the lead and pulled the network's gap to 2.8 m for 5.3 (dusk seed 0,
-    # session 38). False: every kept cell, as the network was trained
+    lift_blob: str = "all"  # the mask's cells the network lifts into the BEV (StreamingEngine's lift_blob):
+    # "largest" 8-connected blob, the "tracked" one (overlapping the cells lifted the frame before), or
+    # "all" kept cells, as the network was trained. At dusk a second blob on a lit building face was pooled
+    # with the lead and pulled the network's gap to 2.8 m for 5.3 (dusk seed 0, session 38)
     range_substride: int = 0  # >0: range on the mask logits bilinearly upsampled to cells of this many
     # pixels (the rows of the feature stride are 1.8 m apart at 4-6 m); 0: on the feature cells
     geometric_max_bearing_deg: float = 0.0  # >0: the geometric range is used only for a mask whose largest
@@ -407,6 +408,8 @@ def _supervisor_fields(data, where: str) -> dict:
         kind = type(getattr(SupervisorConfig(), k))
         if kind is bool:
             ok, what = isinstance(v, bool), "true or false"
+        elif kind is str:  # lift_blob, the one choice
+            ok, what = v in LIFT_BLOB_MODES, f"one of {', '.join(LIFT_BLOB_MODES)}"
         else:
             ok = not isinstance(v, bool) and isinstance(v, (int, float)) and (kind is not int or v == int(v))
             what = "an integer" if kind is int else "a number"
@@ -461,7 +464,7 @@ class E2EAgent:
                  supervisor: SupervisorConfig = SupervisorConfig()):
         """``net``: a FollowNet or a streaming-engine backend (see :class:`StreamingEngine`)."""
         self.name = name
-        self.engine = StreamingEngine(net, device, amp_dtype, lift_largest_blob=supervisor.lift_largest_blob)
+        self.engine = StreamingEngine(net, device, amp_dtype, lift_blob=supervisor.lift_blob)
         if supervisor.enabled and not self.engine.cfg.use_mask:
             from ..errors import FisheyeFollowError
 
@@ -486,7 +489,7 @@ class E2EAgent:
         self.last_seen_t: float | None = None
         self.last_cmd = Command(0.0, 0.0)
         self.interventions = {"ttc_or_gap": 0, "lead_lost": 0, "fault": 0, "trail_gate": 0, "surge": 0,
-                              "lateral": 0, "second_blob": 0}  # second_blob: steps lift_largest_blob left one out
+                              "lateral": 0, "second_blob": 0}  # second_blob: steps lift_blob left a blob out
         self.last_output: EngineOutput | None = None
         self.last_steer_path: np.ndarray | None = None  # (M, 2) ego frame, with trail_blend (pictures, traces)
         self.last_gap_m: float | None = None

@@ -29,7 +29,7 @@ from ..sampling import make_sampler
 from ..sim.odometry import relative_pose, transform_points
 from ..model.config import frames_back
 from ..model.image_input import network_input
-from ..model.mask_blob import keep_largest_blob
+from ..model.mask_blob import make_keep_filter
 from ..model.network import FollowNet
 
 FRAME_DT_S = 0.05
@@ -52,7 +52,7 @@ class EngineOutput:
     velocity_frames: int = 0  # frames back to the oldest the velocity head compared: the engine's
     # ``k_keep`` once that many have been seen, fewer at the start (0: the current frame with itself),
     # where the head, trained on the whole interval, reads the lead's speed that fraction of the truth
-    dropped_cells: int = 0  # the mask's cells that lift_largest_blob left out of the BEV (other blobs)
+    dropped_cells: int = 0  # the mask's cells that lift_blob left out of the BEV (other blobs)
 
 
 @dataclass
@@ -97,13 +97,15 @@ class StreamingEngine:
     speed[, waypoints]}`` (:class:`TorchBackend`, or :class:`~fisheye_follow.runtime.export.OrtBackend` for
     onnxruntime).
 
-    ``lift_largest_blob``: lift only the mask's largest 8-connected blob into the BEV (the lead), not every
-    kept cell: a stray second blob (a lit building face at dusk) is otherwise pooled with the lead and
-    pulls the network's lead estimate towards it. Off: the network as trained (it lifted every kept cell).
+    ``lift_blob``: which of the mask's kept cells are lifted into the BEV. ``"all"``: every one, the network
+    as trained. A stray second blob (a lit building face at dusk) is then pooled with the lead and pulls
+    the network's lead estimate towards it; ``"largest"`` lifts only the largest 8-connected blob,
+    ``"tracked"`` the blob that continues the one lifted the frame before
+    (:class:`~fisheye_follow.model.mask_blob.TrackedBlob`).
     """
 
     def __init__(self, net, device: str | torch.device = "cpu", amp_dtype=None,
-                 lost_after_s: float = 0.5, lift_largest_blob: bool = False):
+                 lost_after_s: float = 0.5, lift_blob: str = "all"):
         self.backend = TorchBackend(net, device, amp_dtype) if isinstance(net, torch.nn.Module) else net
         self.net = getattr(self.backend, "net", None)  # the PyTorch network, when there is one
         self.device = torch.device(self.backend.device)
@@ -115,11 +117,13 @@ class StreamingEngine:
         self.sampler = make_sampler(m.sampler, m.n_history, m.sampler_sigma_m,
                                     frames_back(m.fixed_interval_s, FRAME_DT_S, at_least=1))
         self.lost_after_s = lost_after_s
-        self.keep_filter = keep_largest_blob if lift_largest_blob else None
+        self.keep_filter = make_keep_filter(lift_blob)
         self.reset()
 
     def reset(self) -> None:
         self.sampler.reset()
+        if hasattr(self.keep_filter, "reset"):
+            self.keep_filter.reset()
         self.cache: OrderedDict[int, _Cached] = OrderedDict()
         self.frame_id = -1
         self.last_t: float | None = None

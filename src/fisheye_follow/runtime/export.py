@@ -7,7 +7,7 @@
   ``bev (1, C', NX, NY)``, ``mask_logits (1, Hf, Wf)``, ``keep (1, Hf, Wf)`` uint8 (the binarised mask
   that was lifted), and what the lifting was made of: ``cell_features (1, C', Hf, Wf)`` (the masked
   features after the 1x1 reduction) and ``depth_prob (1, D, Hf, Wf)``. With a ``keep_filter`` (the
-  engine's ``lift_largest_blob``) that drops cells, :class:`OrtBackend` pools the BEV again from those
+  engine's ``lift_blob``) that drops cells, :class:`OrtBackend` pools the BEV again from those
   two, on the filtered mask, with the training code's sparse pooling and the export's
   ``frustum_index.npy``. The training code's :func:`~fisheye_follow.model.geometry.masked_voxel_pool`
   gathers the kept cells with ``nonzero`` (a data-dependent shape); the graph uses
