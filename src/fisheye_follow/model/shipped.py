@@ -3,7 +3,9 @@ session 34's refit of the velocity head of the file shipped before it (``fisheye
 fit-velocity-head``: the head reads the frames 0.1-0.8 s back besides the one 0.5 s back; every other
 weight is that file's, bit for bit), released with the supervisor settings it is measured with:
 ``configs/supervisor/vel_head.yaml`` in session 35, ``configs/supervisor/trail_smooth.yaml`` (the same and
-the trail the car steers on averaged over 3 m) since session 37, the same weights bit for bit.
+the trail the car steers on averaged over 3 m) in sessions 37-39, ``configs/supervisor/tracked_blob.yaml``
+(the same, lifting only the mask blob tracked from frame to frame) since session 40, the same weights bit
+for bit.
 
 How it was made, from nothing: ``docs/reproduce.md``. The networks shipped before it are kept in the
 repository: ``weights/follownet_cpu_v1.pt`` (sessions 5-15; stage 1 ``configs/cpu.yaml`` and stage 2
