@@ -1,6 +1,6 @@
 # The shipped settings (trail_smooth.yaml) lifting only the mask blob that continues the one lifted the
-# frame before (lift_blob: tracked): the largest blob (largest_blob.yaml) was a parked car, not the lead, in
-# narrow passages (session 40).
+# frame before (lift_blob: tracked): the largest blob (largest_blob.yaml) was at times not the lead in the
+# narrow passage, and the car hit an obstacle beside it (session 40).
 gap_growth_mps: 3.0
 geometric_agree_fraction: 0.5
 geometric_max_m: 5.0
