@@ -147,9 +147,10 @@ def test_onnxruntime_pools_the_bev_again_when_only_the_largest_blob_is_lifted(ne
             whole = net.encode_frame(x)
         got = ort_backend.encode(x, keep_largest_blob)
         torch.testing.assert_close(got["keep"], ref["keep"])
-        assert int(got["dropped_cells"][0]) == int(ref["dropped_cells"][0]) == int(whole["keep"].sum() - ref["keep"].sum())
+        left_out = int(whole["keep"].sum() - ref["keep"].sum())
+        assert int(got["dropped_cells"][0]) == int(ref["dropped_cells"][0]) == left_out
         torch.testing.assert_close(got["bev"], ref["bev"], atol=PARITY_ATOL, rtol=0)
-        dropped += int(whole["keep"].sum() - ref["keep"].sum())
+        dropped += left_out
     assert dropped > 0  # the mask held more than one blob: the BEV was pooled again
 
 
