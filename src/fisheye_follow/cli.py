@@ -345,6 +345,24 @@ def _cmd_fit_velocity_head(args) -> int:
     return 0
 
 
+def _cmd_fit_pose_head(args) -> int:
+    from .model.mask_blob import LIFT_BLOB_MODES
+    from .model.pose_head_fit import fit_pose_head, report_table
+
+    if args.lift_blob is not None and args.lift_blob not in LIFT_BLOB_MODES:
+        raise FisheyeFollowError(f"--lift-blob must be one of {', '.join(LIFT_BLOB_MODES)}, got {args.lift_blob!r}")
+    for d in args.data:
+        if not Path(d).is_dir():
+            raise FisheyeFollowError(f"{d}: dataset directory not found")
+    _set_threads(args)
+    report = fit_pose_head(args.checkpoint, args.data, args.out, epochs=args.epochs, seed=args.seed,
+                           lift_blob=args.lift_blob, lr=args.lr, cache_dir=args.cache)
+    print(report_table(report))
+    print(f"\nwrote {args.out} (the test split: {report['episodes']['test']} episodes, "
+          f"{report['test']['new']['frames']} frames with the lead in view)")
+    return 0
+
+
 def _cmd_compare(args) -> int:
     from .eval.report import compare_runs
 
@@ -600,6 +618,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--threads", type=int, default=None, help="CPU threads of PyTorch (default: one per core)")
     p.set_defaults(func=_cmd_fit_velocity_head)
+
+    p = sub.add_parser("fit-pose-head", help="a network whose lead-pose head is refitted on the frozen network's "
+                                             "fused features (its other weights kept)")
+    p.add_argument("--checkpoint", type=Path, required=True, help="the network (its other weights are kept)")
+    p.add_argument("--data", type=Path, nargs="+", required=True, help="datasets: train split fits, test split scores")
+    p.add_argument("--out", type=Path, required=True, help="the new checkpoint")
+    p.add_argument("--epochs", type=int, default=30)
+    p.add_argument("--lr", type=float, default=3e-4,
+                   help="AdamW's learning rate (cosine schedule), starting from the trained head")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--lift-blob", default=None, metavar="MODE",
+                   help="the blob filter while encoding: all, largest or tracked (default: the one the checkpoint "
+                        "was released with)")
+    p.add_argument("--cache", type=Path, default=None, metavar="DIR",
+                   help="keep each episode's GRU states here: a second fit of the same network reads them")
+    p.add_argument("--threads", type=int, default=None, help="CPU threads of PyTorch (default: one per core)")
+    p.set_defaults(func=_cmd_fit_pose_head)
 
     p = sub.add_parser("compare", help="several benchmark runs (evaluate --out DIRs) in one table and page")
     p.add_argument("runs", nargs="+", type=Path, help="directories written by `fisheye-follow evaluate`")

@@ -225,8 +225,9 @@ def release_weights(checkpoint, out_path, supervisor: dict | None = None) -> Pat
     state = {k: (v.half() if v.is_floating_point() else v) for k, v in ckpt["model"].items()}
     payload = {"model": state, "config": ckpt["config"], "step": int(ckpt["step"]),
                "format": "fisheye-follow-checkpoint-1", "released_from": ckpt.get("released_from", str(checkpoint))}
-    if "velocity_head_fit" in ckpt:  # how a refitted velocity head was made (model/velocity_head_fit.py)
-        payload["velocity_head_fit"] = ckpt["velocity_head_fit"]
+    for fit in ("velocity_head_fit", "pose_head_fit"):  # how a refitted head was made (model/*_head_fit.py)
+        if fit in ckpt:
+            payload[fit] = ckpt[fit]
     if supervisor:
         payload["supervisor"] = dict(supervisor)
     out = Path(out_path)

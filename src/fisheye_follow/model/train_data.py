@@ -50,7 +50,7 @@ def lead_fraction(instance: np.ndarray, feature_size: tuple[int, int]) -> np.nda
     return cv2.resize(lead, tuple(feature_size), interpolation=cv2.INTER_AREA).astype(np.float32)
 
 
-def _noisy_lead_xy_odom(vec: dict, noise_m: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+def noisy_lead_xy_odom(vec: dict, noise_m: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     """Lead positions in the odometry frame from the labels plus noise that grows with distance."""
     rel = vec["lead_pose_ego"][:, :2]
     dist = np.linalg.norm(rel, axis=1)
@@ -83,7 +83,7 @@ class ClipTrainingSet(Dataset):
             n = len(vec["t_s"])
             sampler = make_sampler(m.sampler, m.n_history, m.sampler_sigma_m,
                                    frames_back(m.fixed_interval_s, dt, at_least=1))
-            lead_xy, dist = _noisy_lead_xy_odom(vec, cfg.train.lead_position_noise_m, rng)
+            lead_xy, dist = noisy_lead_xy_odom(vec, cfg.train.lead_position_noise_m, rng)
             hist = [h.frame_ids for h in sample_episode(sampler, lead_xy, dist)]
             k_vel = frames_back(m.velocity_interval_s, dt)  # 0: the current frame itself
             k_extra = [frames_back(s, dt) for s in m.velocity_extra_s]

@@ -58,18 +58,29 @@ def past_frames(n: int, dt_s: float, intervals_s) -> np.ndarray:
 
 
 @torch.no_grad()
-def episode_embeddings(net: FollowNet, path, intervals_s, batch: int = 16) -> EpisodeEmbeddings:
-    """Encode every frame of the episode at ``path`` once and embed it and its past frames."""
-    meta = read_episode_meta(path)
+def encode_episode(net: FollowNet, path, keep_filter=None, batch: int = 16) -> torch.Tensor:
+    """Every frame of the episode at ``path`` encoded once, in order: its BEV ``(T, C', NX, NY)``.
+    ``keep_filter``: the engine's blob filter (:func:`~fisheye_follow.model.mask_blob.make_keep_filter`),
+    given the frames one at a time in order, as the engine gives them (a tracked blob follows the stream)."""
     with EpisodeReader(path) as r:
-        v = r.vectors()
-        n = len(v["t_s"])
+        n = len(r.vectors()["t_s"])
         rgb = r.frames(list(range(n)), images=("rgb",))["rgb"]
     w, h = net.cfg.image_size
     imgs = np.stack([im if im.shape[:2] == (h, w) else cv2.resize(im, (w, h), interpolation=cv2.INTER_AREA)
                      for im in rgb])
     x = torch.from_numpy(imgs).permute(0, 3, 1, 2).float() / 255.0
-    bev = torch.cat([net.encode_frame(x[i:i + batch])["bev"] for i in range(0, n, batch)])
+    one_by_one = None if keep_filter is None else (lambda keep: torch.cat([keep_filter(k[None]) for k in keep]))
+    return torch.cat([net.encode_frame(x[i:i + batch], keep_filter=one_by_one)["bev"] for i in range(0, n, batch)])
+
+
+@torch.no_grad()
+def episode_embeddings(net: FollowNet, path, intervals_s, batch: int = 16) -> EpisodeEmbeddings:
+    """Encode every frame of the episode at ``path`` once and embed it and its past frames."""
+    meta = read_episode_meta(path)
+    with EpisodeReader(path) as r:
+        v = r.vectors()
+    n = len(v["t_s"])
+    bev = encode_episode(net, path, batch=batch)
     past = past_frames(n, float(meta["dt_s"]), intervals_s)
     emb = [net.bev_encoder(bev)]
     for p in range(past.shape[1]):

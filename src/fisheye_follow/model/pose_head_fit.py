@@ -1,0 +1,235 @@
+"""The lead-pose head refitted on a trained network's frozen fused features.
+
+The supervisor keeps the distance with the pose head's reading of the lead (x, y in the current ego
+frame), and on the route most of the car's gap error is that reading's error (BENCHMARKS.md, "The
+lead's fall fed forward"). The head is a small MLP on the temporal GRU's state; it was trained with
+the whole network for a few thousand steps, far less than one pass over the data for the fine-tunes.
+Refitting it alone on the frozen network's states is cheap: every frame of every episode is encoded
+once (``encode_frame`` with the engine's blob filter, so the states are the ones the car sees), its
+history frames picked by the network's sampler on the labelled lead positions with the training
+noise, warped into the current ego frame and embedded, and the GRU run over them; the head, started
+from its trained weights, is then fitted to those states with the training loss's ``L_p`` (L1 on x
+and y, on the wrapped yaw), against the labels of every frame of each sample as in training.
+
+:func:`fit_pose_head` writes a checkpoint with the new head and every other weight bit for bit the
+input's; its report compares the old and the new head on the test split: the current frame's
+position error, the gap's (range) error, and the spread of the gap's bias from episode to episode
+(the scene bias of ``BENCHMARKS.md``, "The network's gap bias is the scene's").
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import hashlib
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ..data.episode_store import EpisodeReader, list_episodes, read_episode_meta
+from ..errors import FisheyeFollowError
+from ..sampling import make_sampler, sample_episode
+from ..sim.odometry import relative_pose
+from .config import frames_back
+from .geometry import warp_bev
+from .mask_blob import make_keep_filter
+from .network import FollowNet, yaw_error
+from .train_data import noisy_lead_xy_odom
+from .velocity_head_fit import encode_episode
+
+#: Ranges (m, rear axle to the lead's rear axle: longer than the bumper gap) of the report's columns.
+REPORT_RANGE_BINS_M = (0.0, 6.0, 8.0, 10.0, 12.0, 1e9)
+
+
+@dataclasses.dataclass
+class EpisodeStates:
+    """One episode: the GRU state after each frame of every sample ``states (T, N + 1, H)`` float16
+    (history oldest first, the current frame last) and the lead pose labels of those frames in the
+    sample's current ego frame ``labels (T, N + 1, 3)`` (x, y m; yaw rad); ``history (T, N)`` the
+    frames the sampler picked."""
+
+    name: str
+    split: str
+    states: np.ndarray
+    labels: np.ndarray
+    history: np.ndarray
+    lead_visible: np.ndarray  # (T,) bool: the lead in view in the current frame
+
+
+@torch.no_grad()
+def episode_states(net: FollowNet, path, lift_blob: str, noise_m: float, seed: int, batch: int = 16) -> EpisodeStates:
+    """The frozen network's GRU states over every frame of the episode at ``path`` (see the module
+    docstring); ``noise_m``: the noise on the labelled lead positions the sampler reads."""
+    meta = read_episode_meta(path)
+    with EpisodeReader(path) as r:
+        v = r.vectors()
+    bev = encode_episode(net, path, keep_filter=make_keep_filter(lift_blob), batch=batch)
+    m, n = net.cfg, len(v["t_s"])
+    sampler = make_sampler(m.sampler, m.n_history, m.sampler_sigma_m, frames_back(m.fixed_interval_s,
+                                                                                  float(meta["dt_s"]), at_least=1))
+    lead_xy, dist = noisy_lead_xy_odom(v, noise_m, np.random.default_rng(seed))
+    hist = np.array([h.frame_ids for h in sample_episode(sampler, lead_xy, dist)], np.int64)  # (T, N)
+    frames = np.concatenate([hist, np.arange(n)[:, None]], 1)  # (T, N + 1)
+    rel = torch.tensor(np.array([[relative_pose(tuple(v["odom_pose"][k]), tuple(v["odom_pose"][j])) for j in row]
+                                 for k, row in enumerate(hist)]), dtype=torch.float32)  # (T, N, 3)
+    past = [net.bev_encoder(warp_bev(bev[hist[:, i]], rel[:, i], net.grid)) for i in range(hist.shape[1])]
+    h = bev.new_zeros(n, m.fusion_hidden)
+    states = []
+    for emb in [*past, net.bev_encoder(bev)]:
+        h = net.fusion(emb, h)
+        states.append(h)
+    labels = np.array([[relative_pose(tuple(v["ego_pose_world"][k]), tuple(v["lead_pose_world"][j])) for j in row]
+                       for k, row in enumerate(frames)], np.float32)
+    return EpisodeStates(Path(path).stem, str(meta["split"]), torch.stack(states, 1).half().numpy(), labels, hist,
+                         np.asarray(v["lead_visible_px"]) > 0)
+
+
+def cached_states(net: FollowNet, path, lift_blob: str, noise_m: float, seed: int, cache_dir,
+                  key: str) -> EpisodeStates:
+    """:func:`episode_states`, kept in ``cache_dir/<episode>.npz`` under ``key`` (the network and the
+    settings that made them): a later fit with the same key reads them instead of encoding again."""
+    f = Path(cache_dir) / f"{Path(path).stem}.npz"
+    if f.exists():
+        with np.load(f) as z:
+            if str(z["key"]) == key:
+                return EpisodeStates(str(z["name"]), str(z["split"]), z["states"], z["labels"], z["history"],
+                                     z["lead_visible"])
+    st = episode_states(net, path, lift_blob, noise_m, seed)
+    f.parent.mkdir(parents=True, exist_ok=True)
+    tmp = f.with_suffix(".tmp.npz")
+    np.savez(tmp, key=key, **dataclasses.asdict(st))
+    tmp.replace(f)
+    return st
+
+
+def pose_loss(pred: torch.Tensor, labels: torch.Tensor) -> torch.Tensor:
+    """The training loss's ``L_p`` on ``(..., 3)`` poses: mean L1 of x and y plus mean |wrapped yaw error|."""
+    return (pred[..., :2] - labels[..., :2]).abs().mean() + yaw_error(pred[..., 2], labels[..., 2]).abs().mean()
+
+
+def train_pose_head(head: torch.nn.Module, x: torch.Tensor, y: torch.Tensor, epochs: int, seed: int,
+                    lr: float = 3e-4, weight_decay: float = 1e-3, batch: int = 256) -> list[float]:
+    """AdamW with a cosine schedule on ``x (S, H)`` states -> ``y (S, 3)`` poses; the loss per epoch."""
+    g = torch.Generator().manual_seed(seed)
+    opt = torch.optim.AdamW(head.parameters(), lr, weight_decay=weight_decay)
+    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, max(1, epochs))
+    losses = []
+    head.train()
+    for _ in range(epochs):
+        perm, total = torch.randperm(len(y), generator=g), 0.0
+        for i in range(0, len(y), batch):
+            b = perm[i:i + batch]
+            loss = pose_loss(head(x[b]), y[b])
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            total += float(loss.detach()) * len(b)
+        sched.step()
+        losses.append(total / len(y))
+    head.eval()
+    return losses
+
+
+def _current(eps: list[EpisodeStates]) -> tuple[torch.Tensor, np.ndarray, np.ndarray]:
+    """The current frames where the lead is in view: states ``(F, H)``, labels ``(F, 3)``, episode of each."""
+    x = np.concatenate([e.states[e.lead_visible, -1] for e in eps]).astype(np.float32)
+    y = np.concatenate([e.labels[e.lead_visible, -1] for e in eps])
+    ep = np.concatenate([np.full(int(e.lead_visible.sum()), i) for i, e in enumerate(eps)])
+    return torch.from_numpy(x), y, ep
+
+
+@torch.no_grad()
+def head_errors(head: torch.nn.Module, eps: list[EpisodeStates]) -> dict:
+    """The current frame's errors over the frames with the lead in view: position mean |error| (m), range
+    (rear axle to the lead's rear axle) mean |error| and mean, per range bin, and the spread (std) of the
+    per-episode mean range error over episodes of at least 20 such frames."""
+    x, y, ep = _current(eps)
+    pred = head(x).numpy()
+    pos = np.linalg.norm(pred[:, :2] - y[:, :2], axis=1)
+    true_r = np.linalg.norm(y[:, :2], axis=1)
+    err = np.linalg.norm(pred[:, :2], axis=1) - true_r
+    dyaw = pred[:, 2] - y[:, 2]
+    bins = []
+    for lo, hi in zip(REPORT_RANGE_BINS_M[:-1], REPORT_RANGE_BINS_M[1:]):
+        s = (true_r >= lo) & (true_r < hi)
+        bins.append({"from_m": lo, "to_m": hi, "frames": int(s.sum()),
+                     "range_mae_m": float(np.abs(err[s]).mean()) if s.any() else None,
+                     "range_bias_m": float(err[s].mean()) if s.any() else None})
+    per_ep = [float(err[ep == i].mean()) for i in np.unique(ep) if (ep == i).sum() >= 20]
+    return {"frames": int(len(y)), "position_mae_m": float(pos.mean()), "range_mae_m": float(np.abs(err).mean()),
+            "range_bias_m": float(err.mean()),
+            "yaw_mae_rad": float(np.abs(np.arctan2(np.sin(dyaw), np.cos(dyaw))).mean()),
+            "episode_bias_std_m": float(np.std(per_ep)) if per_ep else None, "episodes": len(per_ep), "by_range": bins}
+
+
+def fit_pose_head(checkpoint, data_dirs, out_path, epochs: int = 30, seed: int = 0, lift_blob: str | None = None,
+                  lr: float = 3e-4, cache_dir=None, progress: bool = True) -> dict:
+    """Refit the pose head of ``checkpoint`` on the train split of ``data_dirs`` (the test split is scored)
+    and write the network with it to ``out_path``; returns the report (also in the file, ``pose_head_fit``).
+    ``lift_blob``: the engine's blob filter while encoding (default: the one the file was released with).
+    ``cache_dir``: keep each episode's states there (:func:`cached_states`), for fits with other epochs
+    or learning rates."""
+    from tqdm import tqdm
+
+    from ..agents.e2e import checkpoint_supervisor
+    from .train import atomic_save, load_checkpoint
+
+    net, ckpt = load_checkpoint(checkpoint)  # eval mode, float32 weights
+    if lift_blob is None:
+        lift_blob = checkpoint_supervisor(checkpoint).lift_blob
+    paths = [p for d in data_dirs for p in list_episodes(d)]
+    if not paths:
+        raise FisheyeFollowError(f"no episodes in {', '.join(map(str, data_dirs))}")
+    noise = float(ckpt["config"].get("train", {}).get("lead_position_noise_m", 0.2))
+    digest = hashlib.sha256(Path(checkpoint).read_bytes()).hexdigest()[:16]
+    eps = []
+    for i, p in enumerate(tqdm(paths, desc="encode frames", unit="episode", disable=not progress)):
+        ep_seed = seed * 100003 + i
+        if cache_dir is None:
+            eps.append(episode_states(net, p, lift_blob, noise, ep_seed))
+        else:
+            eps.append(cached_states(net, p, lift_blob, noise, ep_seed, cache_dir,
+                                     f"{digest}|{lift_blob}|{noise}|{ep_seed}|{Path(p).stat().st_size}"))
+    train = [e for e in eps if e.split == "train"]
+    test = [e for e in eps if e.split == "test"]
+    if not train or not test:
+        raise FisheyeFollowError(f"need episodes of both splits, got {len(train)} train and {len(test)} test")
+    x = torch.from_numpy(np.concatenate([e.states.reshape(-1, e.states.shape[-1]) for e in train]).astype(np.float32))
+    y = torch.from_numpy(np.concatenate([e.labels.reshape(-1, 3) for e in train]))
+    old_head = net.pose_head
+    torch.manual_seed(seed)
+    head = copy.deepcopy(old_head)  # from the trained head
+    losses = train_pose_head(head, x, y, epochs, seed, lr=lr)
+    report = {"from": str(checkpoint), "data": [str(d) for d in data_dirs], "lift_blob": lift_blob, "epochs": epochs,
+              "lr": lr, "seed": seed, "episodes": {"train": len(train), "test": len(test)},
+              "samples": {"train": int(len(y))},
+              "train_loss": {"first_epoch": losses[0], "last_epoch": losses[-1]},
+              "test": {"old": head_errors(old_head, test), "new": head_errors(head, test)},
+              "train_fit": {"old": head_errors(old_head, train), "new": head_errors(head, train)}}
+    state = {k: v.clone() for k, v in ckpt["model"].items() if not k.startswith("pose_head.")}
+    dtype = next(v.dtype for k, v in ckpt["model"].items() if k.startswith("pose_head."))
+    state.update({f"pose_head.{k}": v.detach().to(dtype) for k, v in head.state_dict().items()})
+    payload = {k: v for k, v in ckpt.items() if k not in ("model", "optimizer", "scheduler")}
+    payload.update({"model": state, "pose_head_fit": report})
+    out = Path(out_path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    atomic_save(payload, out)
+    return report
+
+
+def report_table(report: dict) -> str:
+    """The old and the new head on the test split (and on the train split it was fitted to), as Markdown."""
+    bins = report["test"]["old"]["by_range"]
+    heads = [f"{b['from_m']:g}-{b['to_m']:g} m" if b["to_m"] < 1e8 else f">= {b['from_m']:g} m" for b in bins]
+    lines = ["| head | split | frames | position (m) | range: mean abs / mean (m) | episode bias std (m) | "
+             + " | ".join(heads) + " |", "|---" * (6 + len(heads)) + "|"]
+    for split, key in (("test", "test"), ("train", "train_fit")):
+        for name, label in (("old", "the network's own"), ("new", "refitted")):
+            r = report[key][name]
+            cells = ["-" if b["range_mae_m"] is None
+                     else f"{b['range_mae_m']:.3f} / {b['range_bias_m']:+.3f} ({b['frames']})" for b in r["by_range"]]
+            std = "-" if r["episode_bias_std_m"] is None else f"{r['episode_bias_std_m']:.3f} ({r['episodes']})"
+            lines.append(f"| {label} | {split} | {r['frames']} | {r['position_mae_m']:.3f} | {r['range_mae_m']:.3f} / "
+                         f"{r['range_bias_m']:+.3f} | {std} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
