@@ -138,3 +138,14 @@ def test_a_release_keeps_the_fit_report(fitted, tmp_path):
     rel = read_checkpoint(release_weights(out, tmp_path / "rel.pt"))
     assert rel["pose_head_fit"] == report
     assert torch.equal(rel["model"]["pose_head.2.weight"], read_checkpoint(out)["model"]["pose_head.2.weight"].half())
+
+
+def test_a_training_checkpoints_optimiser_state_is_left_out(fitted, tiny_dataset, tmp_path):
+    """Resuming a training from the refitted file would pair the old head's optimiser moments with the new head."""
+    src, _, _ = fitted
+    ckpt = read_checkpoint(src)
+    ckpt.update({"optimizer": {"state": {}}, "scheduler": {"last_epoch": 3}, "torch_rng": torch.get_rng_state()})
+    torch.save(ckpt, tmp_path / "training.pt")
+    fit_pose_head(tmp_path / "training.pt", [tiny_dataset], tmp_path / "fit.pt", epochs=1, progress=False)
+    out = read_checkpoint(tmp_path / "fit.pt")
+    assert not {"optimizer", "scheduler", "torch_rng"} & set(out) and out["config"] == ckpt["config"]

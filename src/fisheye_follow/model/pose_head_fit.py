@@ -38,6 +38,10 @@ from .network import FollowNet, yaw_error
 from .train_data import noisy_lead_xy_odom
 from .velocity_head_fit import encode_episode
 
+#: A training checkpoint's keys that belong to its optimisation, not to the network: a refitted file
+#: leaves them out (resuming that training from it would mix the old head's moments with the new head).
+TRAINING_STATE = ("optimizer", "scheduler", "torch_rng")
+
 #: Ranges (m, rear axle to the lead's rear axle: longer than the bumper gap) of the report's columns.
 REPORT_RANGE_BINS_M = (0.0, 6.0, 8.0, 10.0, 12.0, 1e9)
 
@@ -198,7 +202,6 @@ def fit_pose_head(checkpoint, data_dirs, out_path, epochs: int = 30, seed: int =
     x = torch.from_numpy(np.concatenate([e.states.reshape(-1, e.states.shape[-1]) for e in train]).astype(np.float32))
     y = torch.from_numpy(np.concatenate([e.labels.reshape(-1, 3) for e in train]))
     old_head = net.pose_head
-    torch.manual_seed(seed)
     head = copy.deepcopy(old_head)  # from the trained head
     losses = train_pose_head(head, x, y, epochs, seed, lr=lr)
     report = {"from": str(checkpoint), "data": [str(d) for d in data_dirs], "lift_blob": lift_blob, "epochs": epochs,
@@ -210,7 +213,7 @@ def fit_pose_head(checkpoint, data_dirs, out_path, epochs: int = 30, seed: int =
     state = {k: v.clone() for k, v in ckpt["model"].items() if not k.startswith("pose_head.")}
     dtype = next(v.dtype for k, v in ckpt["model"].items() if k.startswith("pose_head."))
     state.update({f"pose_head.{k}": v.detach().to(dtype) for k, v in head.state_dict().items()})
-    payload = {k: v for k, v in ckpt.items() if k not in ("model", "optimizer", "scheduler")}
+    payload = {k: v for k, v in ckpt.items() if k not in ("model", *TRAINING_STATE)}
     payload.update({"model": state, "pose_head_fit": report})
     out = Path(out_path)
     out.parent.mkdir(parents=True, exist_ok=True)
