@@ -1,0 +1,42 @@
+# tracked_blob.yaml (the settings shipped in session 40) with the network's gap calibrated again for the
+# refitted pose head of session 41 (fisheye-follow fit-pose-head, then calibrate-gap on the same six random
+# scenarios: true gap = -0.344 m + 1.0183 x network gap, mean |error| 0.317 m as read, 0.241 calibrated).
+# Shipped in session 41 with that head: the route's avg / max e_long 0.25 / 1.75 m against 0.33 / 2.06
+# (BENCHMARKS.md, "The pose head refitted").
+gap_growth_mps: 3.0
+geometric_agree_fraction: 0.5
+geometric_max_m: 5.0
+policy_blend: 0.75
+lead_brake_mps2: 3.5
+lead_standing_mps: 0.5
+lead_stop_margin_m: 4.5
+lead_stop_room_share: 0.5
+trail_blend: 1.0
+trail_agree_deg: 2.0
+geometric_max_bearing_deg: 10.0
+lead_brake_hold_s: 0.15
+gap_integral_gain: 0.03
+gap_on_trail: true
+stop_taper_per_s: 2.0
+lead_steady_lateral_m: 0.3
+lead_slowing_mps2: 0.8
+standstill_hold_gap_m: 5.0
+pull_away_below_mps: 2.0
+net_gap_scale: 1.0183
+net_gap_offset_m: -0.344
+trail_gate_m: 1.5
+pull_away_blend: 1.0
+pull_away_lead_accel: true
+lead_start_mps2: 0.3
+start_rise_mps3: 2.4
+speed_warmup: true
+lead_hard_brake_mps2: 4.0
+comfort_jerk_mps3: 2.4
+lead_rise_ff_mps2: 0.7
+lead_hard_brake_closing_mps: 0.5
+comfort_release_mps3: 10.0
+range_rate_near_only: true
+comfort_release_from_mps2: 3.5
+lead_hard_brake_steady: true
+trail_smooth_m: 3.0
+lift_blob: tracked
