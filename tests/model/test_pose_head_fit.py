@@ -7,10 +7,10 @@ import torch
 
 from fisheye_follow.cli import main
 from fisheye_follow.data.episode_store import EpisodeReader, list_episodes
+from fisheye_follow.model.head_fit import encode_episode
 from fisheye_follow.model.mask_blob import TrackedBlob
 from fisheye_follow.model.pose_head_fit import episode_states, fit_pose_head, pose_loss
 from fisheye_follow.model.train import load_checkpoint, read_checkpoint
-from fisheye_follow.model.velocity_head_fit import encode_episode
 from fisheye_follow.sim.odometry import relative_pose
 
 from conftest import tiny_checkpoint

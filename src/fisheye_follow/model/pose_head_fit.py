@@ -33,10 +33,10 @@ from ..sampling import make_sampler, sample_episode
 from ..sim.odometry import relative_pose
 from .config import frames_back
 from .geometry import warp_bev
+from .head_fit import encode_episode, train_head, with_head
 from .mask_blob import make_keep_filter
 from .network import FollowNet, yaw_error
 from .train_data import noisy_lead_xy_odom
-from .velocity_head_fit import encode_episode
 
 #: A training checkpoint's keys that belong to its optimisation, not to the network: a refitted file
 #: leaves them out (resuming that training from it would mix the old head's moments with the new head).
@@ -112,29 +112,6 @@ def pose_loss(pred: torch.Tensor, labels: torch.Tensor) -> torch.Tensor:
     return (pred[..., :2] - labels[..., :2]).abs().mean() + yaw_error(pred[..., 2], labels[..., 2]).abs().mean()
 
 
-def train_pose_head(head: torch.nn.Module, x: torch.Tensor, y: torch.Tensor, epochs: int, seed: int,
-                    lr: float = 3e-4, weight_decay: float = 1e-3, batch: int = 256) -> list[float]:
-    """AdamW with a cosine schedule on ``x (S, H)`` states -> ``y (S, 3)`` poses; the loss per epoch."""
-    g = torch.Generator().manual_seed(seed)
-    opt = torch.optim.AdamW(head.parameters(), lr, weight_decay=weight_decay)
-    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, max(1, epochs))
-    losses = []
-    head.train()
-    for _ in range(epochs):
-        perm, total = torch.randperm(len(y), generator=g), 0.0
-        for i in range(0, len(y), batch):
-            b = perm[i:i + batch]
-            loss = pose_loss(head(x[b]), y[b])
-            opt.zero_grad()
-            loss.backward()
-            opt.step()
-            total += float(loss.detach()) * len(b)
-        sched.step()
-        losses.append(total / len(y))
-    head.eval()
-    return losses
-
-
 def _current(eps: list[EpisodeStates]) -> tuple[torch.Tensor, np.ndarray, np.ndarray]:
     """The current frames where the lead is in view: states ``(F, H)``, labels ``(F, 3)``, episode of each."""
     x = np.concatenate([e.states[e.lead_visible, -1] for e in eps]).astype(np.float32)
@@ -203,16 +180,15 @@ def fit_pose_head(checkpoint, data_dirs, out_path, epochs: int = 30, seed: int =
     y = torch.from_numpy(np.concatenate([e.labels.reshape(-1, 3) for e in train]))
     old_head = net.pose_head
     head = copy.deepcopy(old_head)  # from the trained head
-    losses = train_pose_head(head, x, y, epochs, seed, lr=lr)
+    losses = train_head(head, x, y, epochs, seed, pose_loss, lr=lr)
+    head.eval()
     report = {"from": str(checkpoint), "data": [str(d) for d in data_dirs], "lift_blob": lift_blob, "epochs": epochs,
               "lr": lr, "seed": seed, "episodes": {"train": len(train), "test": len(test)},
               "samples": {"train": int(len(y))},
               "train_loss": {"first_epoch": losses[0], "last_epoch": losses[-1]},
               "test": {"old": head_errors(old_head, test), "new": head_errors(head, test)},
               "train_fit": {"old": head_errors(old_head, train), "new": head_errors(head, train)}}
-    state = {k: v.clone() for k, v in ckpt["model"].items() if not k.startswith("pose_head.")}
-    dtype = next(v.dtype for k, v in ckpt["model"].items() if k.startswith("pose_head."))
-    state.update({f"pose_head.{k}": v.detach().to(dtype) for k, v in head.state_dict().items()})
+    state = with_head(ckpt["model"], "pose_head", head)
     payload = {k: v for k, v in ckpt.items() if k not in ("model", *TRAINING_STATE)}
     payload.update({"model": state, "pose_head_fit": report})
     out = Path(out_path)

@@ -20,7 +20,6 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
-import cv2
 import numpy as np
 import torch
 import torch.nn.functional as F
@@ -31,6 +30,7 @@ from ..errors import FisheyeFollowError
 from ..sim.odometry import relative_pose
 from .config import as_plain, config_from_dict, frames_back
 from .geometry import warp_bev
+from .head_fit import encode_episode, train_head, with_head
 from .network import FollowNet
 
 #: Lead accelerations (m/s^2) that split the report's rows: braking below -A, speeding up above A.
@@ -55,22 +55,6 @@ def past_frames(n: int, dt_s: float, intervals_s) -> np.ndarray:
     the episode's first frame as the training clips and the engine clamp it."""
     k = np.array([frames_back(s, dt_s) for s in intervals_s], np.int64)
     return np.maximum(np.arange(n)[:, None] - k[None, :], 0)
-
-
-@torch.no_grad()
-def encode_episode(net: FollowNet, path, keep_filter=None, batch: int = 16) -> torch.Tensor:
-    """Every frame of the episode at ``path`` encoded once, in order: its BEV ``(T, C', NX, NY)``.
-    ``keep_filter``: the engine's blob filter (:func:`~fisheye_follow.model.mask_blob.make_keep_filter`),
-    given the frames one at a time in order, as the engine gives them (a tracked blob follows the stream)."""
-    with EpisodeReader(path) as r:
-        n = len(r.vectors()["t_s"])
-        rgb = r.frames(list(range(n)), images=("rgb",))["rgb"]
-    w, h = net.cfg.image_size
-    imgs = np.stack([im if im.shape[:2] == (h, w) else cv2.resize(im, (w, h), interpolation=cv2.INTER_AREA)
-                     for im in rgb])
-    x = torch.from_numpy(imgs).permute(0, 3, 1, 2).float() / 255.0
-    one_by_one = None if keep_filter is None else (lambda keep: torch.cat([keep_filter(k[None]) for k in keep]))
-    return torch.cat([net.encode_frame(x[i:i + batch], keep_filter=one_by_one)["bev"] for i in range(0, n, batch)])
 
 
 @torch.no_grad()
@@ -107,32 +91,15 @@ def _head_errors(pred: np.ndarray, eps: list[EpisodeEmbeddings]) -> dict:
     return rows
 
 
+def speed_loss(pred: torch.Tensor, speed: torch.Tensor) -> torch.Tensor:
+    """The training loss's ``L_v``: smooth L1 of the head's ``(S, 1)`` output against ``(S,)`` speeds."""
+    return F.smooth_l1_loss(pred[:, 0], speed)
+
+
 def _inputs(eps: list[EpisodeEmbeddings], columns: list[int]) -> torch.Tensor:
     """``(frames, len(columns) * E)``: the embeddings of those columns (0: current), concatenated."""
     x = np.concatenate([e.embeddings[:, columns].reshape(len(e.embeddings), -1) for e in eps])
     return torch.from_numpy(x.astype(np.float32))
-
-
-def train_head(head: torch.nn.Module, x: torch.Tensor, y: torch.Tensor, epochs: int, seed: int,
-               lr: float = 1e-3, weight_decay: float = 1e-3, batch: int = 256) -> list[float]:
-    """AdamW with a cosine schedule, smooth L1 (the training loss's ``L_v``); returns the loss per epoch."""
-    g = torch.Generator().manual_seed(seed)
-    opt = torch.optim.AdamW(head.parameters(), lr, weight_decay=weight_decay)
-    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, max(1, epochs))
-    losses = []
-    head.train()
-    for _ in range(epochs):
-        perm, total = torch.randperm(len(y), generator=g), 0.0
-        for i in range(0, len(y), batch):
-            b = perm[i:i + batch]
-            loss = F.smooth_l1_loss(head(x[b])[:, 0], y[b])
-            opt.zero_grad()
-            loss.backward()
-            opt.step()
-            total += float(loss.detach()) * len(b)
-        sched.step()
-        losses.append(total / len(y))
-    return losses
 
 
 def fit_velocity_head(checkpoint, data_dirs, extra_s, out_path, epochs: int = 60, seed: int = 0,
@@ -167,7 +134,7 @@ def fit_velocity_head(checkpoint, data_dirs, extra_s, out_path, epochs: int = 60
     new_net = FollowNet(new_cfg.model, default_rig())
     head = new_net.velocity_head
     losses = train_head(head, _inputs(train, columns), torch.from_numpy(np.concatenate([e.lead_speed_mps for e in train])),
-                        epochs, seed)
+                        epochs, seed, speed_loss)
     head.eval()
     with torch.no_grad():
         old_pred = net.velocity_head(_inputs(test, [0, 1]))[:, 0].numpy()
@@ -178,9 +145,7 @@ def fit_velocity_head(checkpoint, data_dirs, extra_s, out_path, epochs: int = 60
                          "test": int(sum(len(e.embeddings) for e in test))},
               "train_loss": {"first_epoch": losses[0], "last_epoch": losses[-1]}, "test": {"old": _head_errors(old_pred, test),
                                                        "new": _head_errors(new_pred, test)}}
-    state = {k: v.clone() for k, v in ckpt["model"].items() if not k.startswith("velocity_head.")}
-    dtype = next(v.dtype for k, v in ckpt["model"].items() if k.startswith("velocity_head."))
-    state.update({f"velocity_head.{k}": v.detach().to(dtype) for k, v in head.state_dict().items()})
+    state = with_head(ckpt["model"], "velocity_head", head)
     payload = {"model": state, "config": as_plain(new_cfg), "step": int(ckpt["step"]),
                "format": ckpt["format"], "velocity_head_fit": report}
     if "supervisor" in ckpt:
