@@ -356,7 +356,7 @@ def _cmd_fit_pose_head(args) -> int:
             raise FisheyeFollowError(f"{d}: dataset directory not found")
     _set_threads(args)
     report = fit_pose_head(args.checkpoint, args.data, args.out, epochs=args.epochs, seed=args.seed,
-                           lift_blob=args.lift_blob, lr=args.lr, cache_dir=args.cache)
+                           lift_blob=args.lift_blob, lr=args.lr, cache_dir=args.cache, history=args.history)
     print(report_table(report))
     print(f"\nwrote {args.out} (the test split: {report['episodes']['test']} episodes, "
           f"{report['test']['new']['frames']} frames with the lead in view)")
@@ -631,6 +631,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--lift-blob", default=None, metavar="MODE",
                    help="the blob filter while encoding: all, largest or tracked (default: the one the checkpoint "
                         "was released with)")
+    p.add_argument("--history", default="engine", metavar="SOURCE",
+                   help="the history frames: picked by the streaming engine on the network's own estimates, as in "
+                        "closed loop (default), or by the sampler on the noisy labels, as in training")
     p.add_argument("--cache", type=Path, default=None, metavar="DIR",
                    help="keep each episode's GRU states here: a second fit of the same network reads them")
     p.add_argument("--threads", type=int, default=None, help="CPU threads of PyTorch (default: one per core)")

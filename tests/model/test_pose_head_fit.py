@@ -7,6 +7,7 @@ import torch
 
 from fisheye_follow.cli import main
 from fisheye_follow.data.episode_store import EpisodeReader, list_episodes
+from fisheye_follow.errors import FisheyeFollowError
 from fisheye_follow.model.head_fit import encode_episode
 from fisheye_follow.model.mask_blob import TrackedBlob
 from fisheye_follow.model.pose_head_fit import episode_states, fit_pose_head, pose_loss
@@ -39,6 +40,7 @@ def test_only_the_pose_head_changes_and_it_fits(fitted):
     assert changed and all(k.startswith("pose_head.") for k in changed)
     _, ckpt = load_checkpoint(out)
     assert ckpt["pose_head_fit"] == report and report["lift_blob"] == "all"  # the tiny file records no supervisor
+    assert report["history"] == "engine"
     assert report["train_loss"]["last_epoch"] < 0.5 * report["train_loss"]["first_epoch"]
     old, new = report["train_fit"]["old"], report["train_fit"]["new"]
     assert new["frames"] == old["frames"] > 0 and new["position_mae_m"] < old["position_mae_m"]
@@ -50,7 +52,7 @@ def test_the_states_it_fits_on_are_the_networks_own(fitted, tiny_dataset):
     _, out, _ = fitted
     net, _ = load_checkpoint(out)
     path = list_episodes(tiny_dataset)[0]
-    st = episode_states(net, path, "all", noise_m=0.2, seed=0)
+    st = episode_states(net, path, "all", noise_m=0.2, seed=0, history="labels")
     v, x = _frames(path)
     assert st.states.shape == (len(x), 4, net.cfg.fusion_hidden) and st.history.shape == (len(x), 3)
     t = 14
@@ -65,6 +67,34 @@ def test_the_states_it_fits_on_are_the_networks_own(fitted, tiny_dataset):
     np.testing.assert_allclose(got.numpy(), ref.numpy(), atol=2e-2)  # the states are kept as float16
     lead = np.array([relative_pose(tuple(v["ego_pose_world"][t]), tuple(v["lead_pose_world"][j])) for j in hist + [t]])
     np.testing.assert_allclose(st.labels[t], lead, atol=1e-5)
+
+
+def test_the_engine_history_gives_the_states_the_engine_reads(fitted, tiny_dataset):
+    """history="engine": the frames the streaming engine picked on its own estimates, and the head on the
+    states gives, frame by frame, the lead pose the engine read."""
+    from fisheye_follow.runtime.engine import StreamingEngine
+
+    _, out, _ = fitted
+    net, _ = load_checkpoint(out)
+    path = list_episodes(tiny_dataset)[0]
+    st = episode_states(net, path, "tracked", noise_m=0.2, seed=0, history="engine")
+    v, _ = _frames(path)
+    with EpisodeReader(path) as r:
+        rgb = r.frames(list(range(len(v["t_s"]))), images=("rgb",))["rgb"]
+    engine = StreamingEngine(net, lift_blob="tracked")
+    read, picked = [], []
+    for k, image in enumerate(rgb):
+        o = engine.step(image, float(v["t_s"][k]), tuple(v["odom_pose"][k]),
+                        (float(v["odom_speed_mps"][k]), float(v["odom_yaw_rate_radps"][k])))
+        read.append(o.lead_pose)
+        picked.append(o.history_ids)
+    np.testing.assert_array_equal(st.history, np.array(picked))
+    assert len({tuple(h) for h in picked}) > 3  # the history moves along the episode
+    with torch.no_grad():
+        got = net.pose_head(torch.from_numpy(st.states[:, -1].astype(np.float32))).numpy()
+    np.testing.assert_allclose(got, np.array(read), atol=2e-2)  # the states are kept as float16
+    with pytest.raises(FisheyeFollowError, match="history must be one of engine, labels"):
+        episode_states(net, path, "tracked", noise_m=0.2, seed=0, history="queue")
 
 
 class _EveryOtherFrame:
@@ -111,6 +141,9 @@ def test_cli_prints_the_table_and_its_errors(fitted, tiny_dataset, tmp_path, cap
     assert main(["fit-pose-head", "--checkpoint", str(src), "--data", str(tiny_dataset), "--lift-blob", "biggest",
                  "--out", str(tmp_path / "h.pt")]) == 2
     assert "--lift-blob must be one of all, largest, tracked" in capsys.readouterr().err
+    assert main(["fit-pose-head", "--checkpoint", str(src), "--data", str(tiny_dataset), "--history", "truth",
+                 "--out", str(tmp_path / "h.pt")]) == 2
+    assert "history must be one of engine, labels, got 'truth'" in capsys.readouterr().err
 
 
 def test_the_cache_is_read_back_and_keyed_by_the_network(fitted, tiny_dataset, tmp_path, monkeypatch):
@@ -129,6 +162,9 @@ def test_the_cache_is_read_back_and_keyed_by_the_network(fitted, tiny_dataset, t
     assert again["test"] == report["test"]
     with pytest.raises(AssertionError, match="encoded again"):  # another network: the cache does not fit it
         fit_pose_head(tmp_path / "a.pt", [tiny_dataset], tmp_path / "c.pt", epochs=1, cache_dir=cache, progress=False)
+    with pytest.raises(AssertionError, match="encoded again"):  # nor states of another history
+        fit_pose_head(src, [tiny_dataset], tmp_path / "c.pt", epochs=1, cache_dir=cache, progress=False,
+                      history="labels")
 
 
 def test_a_release_keeps_the_fit_report(fitted, tmp_path):

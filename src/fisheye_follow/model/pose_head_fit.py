@@ -5,11 +5,19 @@ frame), and on the route most of the car's gap error is that reading's error (BE
 lead's fall fed forward"). The head is a small MLP on the temporal GRU's state; it was trained with
 the whole network for a few thousand steps, far less than one pass over the data for the fine-tunes.
 Refitting it alone on the frozen network's states is cheap: every frame of every episode is encoded
-once (``encode_frame`` with the engine's blob filter, so the states are the ones the car sees), its
-history frames picked by the network's sampler on the labelled lead positions with the training
-noise, warped into the current ego frame and embedded, and the GRU run over them; the head, started
+once (``encode_frame`` with the engine's blob filter), its history frames picked by the network's
+sampler, warped into the current ego frame and embedded, and the GRU run over them; the head, started
 from its trained weights, is then fitted to those states with the training loss's ``L_p`` (L1 on x
 and y, on the wrapped yaw), against the labels of every frame of each sample as in training.
+
+Which history (``history``): ``"engine"`` (the default) runs the episode's frames through a
+:class:`~fisheye_follow.runtime.engine.StreamingEngine`, so the sampler reads the network's own lead
+estimates, a frame late, as in closed loop, and the states are the ones the car sees. ``"labels"``
+picks it as training does, on the labelled lead positions with the training noise. The two differ:
+that noise is drawn afresh each frame, so the lead seems to travel further than it does, the sampler
+enqueues sooner, and the history it picks is about half as old as the engine's (5 frames back on
+average against 11 on the shipped file); a head fitted on it reads the engine's states long
+(``benchmarks/engine_pose_bias.py``).
 
 :func:`fit_pose_head` writes a checkpoint with the new head and every other weight bit for bit the
 input's; its report compares the old and the new head on the test split: the current frame's
@@ -61,19 +69,62 @@ class EpisodeStates:
     lead_visible: np.ndarray  # (T,) bool: the lead in view in the current frame
 
 
+#: Where the history frames of :func:`episode_states` come from (see the module docstring).
+HISTORY_SOURCES = ("engine", "labels")
+
+
 @torch.no_grad()
-def episode_states(net: FollowNet, path, lift_blob: str, noise_m: float, seed: int, batch: int = 16) -> EpisodeStates:
+def engine_history(net: FollowNet, path, lift_blob: str) -> tuple[torch.Tensor, np.ndarray]:
+    """The episode at ``path`` streamed through a :class:`~fisheye_follow.runtime.engine.StreamingEngine`
+    (PyTorch, the blob filter ``lift_blob``): each frame's BEV ``(T, C', NX, NY)`` and the history frames
+    its sampler picked ``(T, N)``, on the network's own lead estimates."""
+    from ..runtime.engine import StreamingEngine, TorchBackend  # the engine is built on the model
+
+    class Recording(TorchBackend):
+        def __init__(self):
+            super().__init__(net)
+            self.bevs = []
+
+        def encode(self, image, keep_filter=None):
+            enc = super().encode(image, keep_filter)
+            self.bevs.append(enc["bev"][0])
+            return enc
+
+    backend = Recording()
+    engine = StreamingEngine(backend, lift_blob=lift_blob)
+    with EpisodeReader(path) as r:
+        v = r.vectors()
+        rgb = r.frames(list(range(len(v["t_s"]))), images=("rgb",))["rgb"]
+    hist = []
+    for k, image in enumerate(rgb):
+        out = engine.step(image, float(v["t_s"][k]), tuple(v["odom_pose"][k]),
+                          (float(v["odom_speed_mps"][k]), float(v["odom_yaw_rate_radps"][k])))
+        if out.lead_pose is None:
+            raise FisheyeFollowError(f"{path}: frame {k}: the engine refused it ({'; '.join(out.faults)})")
+        hist.append(out.history_ids)
+    return torch.stack(backend.bevs), np.array(hist, np.int64)
+
+
+@torch.no_grad()
+def episode_states(net: FollowNet, path, lift_blob: str, noise_m: float, seed: int, batch: int = 16,
+                   history: str = "engine") -> EpisodeStates:
     """The frozen network's GRU states over every frame of the episode at ``path`` (see the module
-    docstring); ``noise_m``: the noise on the labelled lead positions the sampler reads."""
+    docstring); ``history``: one of :data:`HISTORY_SOURCES`; ``noise_m``, ``seed``: the noise on the
+    labelled lead positions the ``"labels"`` sampler reads."""
+    if history not in HISTORY_SOURCES:
+        raise FisheyeFollowError(f"history must be one of {', '.join(HISTORY_SOURCES)}, got {history!r}")
     meta = read_episode_meta(path)
     with EpisodeReader(path) as r:
         v = r.vectors()
-    bev = encode_episode(net, path, keep_filter=make_keep_filter(lift_blob), batch=batch)
     m, n = net.cfg, len(v["t_s"])
-    sampler = make_sampler(m.sampler, m.n_history, m.sampler_sigma_m, frames_back(m.fixed_interval_s,
-                                                                                  float(meta["dt_s"]), at_least=1))
-    lead_xy, dist = noisy_lead_xy_odom(v, noise_m, np.random.default_rng(seed))
-    hist = np.array([h.frame_ids for h in sample_episode(sampler, lead_xy, dist)], np.int64)  # (T, N)
+    if history == "engine":
+        bev, hist = engine_history(net, path, lift_blob)
+    else:
+        bev = encode_episode(net, path, keep_filter=make_keep_filter(lift_blob), batch=batch)
+        sampler = make_sampler(m.sampler, m.n_history, m.sampler_sigma_m,
+                               frames_back(m.fixed_interval_s, float(meta["dt_s"]), at_least=1))
+        lead_xy, dist = noisy_lead_xy_odom(v, noise_m, np.random.default_rng(seed))
+        hist = np.array([h.frame_ids for h in sample_episode(sampler, lead_xy, dist)], np.int64)  # (T, N)
     frames = np.concatenate([hist, np.arange(n)[:, None]], 1)  # (T, N + 1)
     rel = torch.tensor(np.array([[relative_pose(tuple(v["odom_pose"][k]), tuple(v["odom_pose"][j])) for j in row]
                                  for k, row in enumerate(hist)]), dtype=torch.float32)  # (T, N, 3)
@@ -90,7 +141,7 @@ def episode_states(net: FollowNet, path, lift_blob: str, noise_m: float, seed: i
 
 
 def cached_states(net: FollowNet, path, lift_blob: str, noise_m: float, seed: int, cache_dir,
-                  key: str) -> EpisodeStates:
+                  key: str, history: str = "engine") -> EpisodeStates:
     """:func:`episode_states`, kept in ``cache_dir/<episode>.npz`` under ``key`` (the network and the
     settings that made them): a later fit with the same key reads them instead of encoding again."""
     f = Path(cache_dir) / f"{Path(path).stem}.npz"
@@ -99,7 +150,7 @@ def cached_states(net: FollowNet, path, lift_blob: str, noise_m: float, seed: in
             if str(z["key"]) == key:
                 return EpisodeStates(str(z["name"]), str(z["split"]), z["states"], z["labels"], z["history"],
                                      z["lead_visible"])
-    st = episode_states(net, path, lift_blob, noise_m, seed)
+    st = episode_states(net, path, lift_blob, noise_m, seed, history=history)
     f.parent.mkdir(parents=True, exist_ok=True)
     tmp = f.with_suffix(".tmp.npz")
     np.savez(tmp, key=key, **dataclasses.asdict(st))
@@ -145,12 +196,12 @@ def head_errors(head: torch.nn.Module, eps: list[EpisodeStates]) -> dict:
 
 
 def fit_pose_head(checkpoint, data_dirs, out_path, epochs: int = 30, seed: int = 0, lift_blob: str | None = None,
-                  lr: float = 3e-4, cache_dir=None, progress: bool = True) -> dict:
+                  lr: float = 3e-4, cache_dir=None, progress: bool = True, history: str = "engine") -> dict:
     """Refit the pose head of ``checkpoint`` on the train split of ``data_dirs`` (the test split is scored)
     and write the network with it to ``out_path``; returns the report (also in the file, ``pose_head_fit``).
     ``lift_blob``: the engine's blob filter while encoding (default: the one the file was released with).
     ``cache_dir``: keep each episode's states there (:func:`cached_states`), for fits with other epochs
-    or learning rates."""
+    or learning rates. ``history``: where each sample's history frames come from (:data:`HISTORY_SOURCES`)."""
     from tqdm import tqdm
 
     from ..agents.e2e import checkpoint_supervisor
@@ -159,6 +210,8 @@ def fit_pose_head(checkpoint, data_dirs, out_path, epochs: int = 30, seed: int =
     net, ckpt = load_checkpoint(checkpoint)  # eval mode, float32 weights
     if lift_blob is None:
         lift_blob = checkpoint_supervisor(checkpoint).lift_blob
+    if history not in HISTORY_SOURCES:
+        raise FisheyeFollowError(f"history must be one of {', '.join(HISTORY_SOURCES)}, got {history!r}")
     paths = [p for d in data_dirs for p in list_episodes(d)]
     if not paths:
         raise FisheyeFollowError(f"no episodes in {', '.join(map(str, data_dirs))}")
@@ -168,10 +221,11 @@ def fit_pose_head(checkpoint, data_dirs, out_path, epochs: int = 30, seed: int =
     for i, p in enumerate(tqdm(paths, desc="encode frames", unit="episode", disable=not progress)):
         ep_seed = seed * 100003 + i
         if cache_dir is None:
-            eps.append(episode_states(net, p, lift_blob, noise, ep_seed))
+            eps.append(episode_states(net, p, lift_blob, noise, ep_seed, history=history))
         else:
             eps.append(cached_states(net, p, lift_blob, noise, ep_seed, cache_dir,
-                                     f"{digest}|{lift_blob}|{noise}|{ep_seed}|{Path(p).stat().st_size}"))
+                                     f"{digest}|{lift_blob}|{history}|{noise}|{ep_seed}|{Path(p).stat().st_size}",
+                                     history=history))
     train = [e for e in eps if e.split == "train"]
     test = [e for e in eps if e.split == "test"]
     if not train or not test:
@@ -182,7 +236,8 @@ def fit_pose_head(checkpoint, data_dirs, out_path, epochs: int = 30, seed: int =
     head = copy.deepcopy(old_head)  # from the trained head
     losses = train_head(head, x, y, epochs, seed, pose_loss, lr=lr)
     head.eval()
-    report = {"from": str(checkpoint), "data": [str(d) for d in data_dirs], "lift_blob": lift_blob, "epochs": epochs,
+    report = {"from": str(checkpoint), "data": [str(d) for d in data_dirs], "lift_blob": lift_blob,
+              "history": history, "epochs": epochs,
               "lr": lr, "seed": seed, "episodes": {"train": len(train), "test": len(test)},
               "samples": {"train": int(len(y))},
               "train_loss": {"first_epoch": losses[0], "last_epoch": losses[-1]},
