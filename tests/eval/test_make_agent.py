@@ -118,7 +118,7 @@ def test_the_shipped_supervisor_configs_load():
 
 def test_the_shipped_files_carry_the_settings_their_configs_name():
     """The README's numbers are measured with the settings each released file records: the shipped
-    file with ``pose_refit.yaml``, the three shipped before it with ``tracked_blob.yaml``,
+    file with ``engine_history.yaml``, the four shipped before it with ``pose_refit.yaml``, ``tracked_blob.yaml``,
     ``near_range_rate.yaml`` and ``standstill_hold.yaml``. A config edited without a new release (or a release without
     ``--supervisor-config``) fails here."""
     from pathlib import Path
@@ -127,7 +127,8 @@ def test_the_shipped_files_carry_the_settings_their_configs_name():
     from fisheye_follow.model.shipped import SHIPPED_CHECKPOINT
 
     root = Path(__file__).parents[2]
-    for ckpt, config in ((SHIPPED_CHECKPOINT, "pose_refit.yaml"),
+    for ckpt, config in ((SHIPPED_CHECKPOINT, "engine_history.yaml"),
+                         (root / "weights" / "follownet_pose1.pt", "pose_refit.yaml"),
                          (root / "weights" / "follownet_vel8.pt", "tracked_blob.yaml"),
                          (root / "weights" / "follownet_full13.pt", "near_range_rate.yaml"),
                          (root / "weights" / "follownet_full10.pt", "standstill_hold.yaml")):
