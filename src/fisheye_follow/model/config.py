@@ -83,6 +83,10 @@ class TrainConfig:
     gt_mask_steps: int = 800  # lift with the ground-truth mask for the first steps, then fade it out
     gt_mask_fade_steps: int | None = None  # over this many steps (None: as many again; 0: switch at once)
     lead_position_noise_m: float = 0.2  # noise on the label lead positions fed to the sampler in training
+    lead_position_noise_corr_s: float = 0.0  # its correlation time (AR(1)); 0: drawn afresh each frame, as every
+    # shipped network was trained. Fresh noise adds to the distance the lead seems to travel, and the sampler
+    # then picks a history about 5 frames back where the engine, on the network's smooth estimates, picks one
+    # 11 back (BENCHMARKS.md, "The pose head fitted on the engine's states"); 2 s gives 10.3
     speed_augment_std_mps: float = 0.0  # counterfactual ego-speed offsets with re-planned labels (0: off)
     speed_augment_prob: float = 0.5  # share of training samples that get one
     lambda_w: float = 1.0

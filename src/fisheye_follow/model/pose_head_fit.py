@@ -14,10 +14,10 @@ Which history (``history``): ``"engine"`` (the default) runs the episode's frame
 :class:`~fisheye_follow.runtime.engine.StreamingEngine`, so the sampler reads the network's own lead
 estimates, a frame late, as in closed loop, and the states are the ones the car sees. ``"labels"``
 picks it as training does, on the labelled lead positions with the training noise. The two differ:
-that noise is drawn afresh each frame, so the lead seems to travel further than it does, the sampler
-enqueues sooner, and the history it picks is about half as old as the engine's (5 frames back on
-average against 11 on the shipped file); a head fitted on it reads the engine's states long
-(``benchmarks/engine_pose_bias.py``).
+that noise was drawn afresh each frame for every network trained so far (``lead_position_noise_corr_s``
+0), so the lead seems to travel further than it does, the sampler enqueues sooner, and the history it
+picks is about half as old as the engine's (5 frames back on average against 11 on the shipped file); a
+head fitted on it reads the engine's states long (``benchmarks/engine_pose_bias.py``).
 
 :func:`fit_pose_head` writes a checkpoint with the new head and every other weight bit for bit the
 input's; its report compares the old and the new head on the test split: the current frame's
@@ -107,10 +107,11 @@ def engine_history(net: FollowNet, path, lift_blob: str) -> tuple[torch.Tensor, 
 
 @torch.no_grad()
 def episode_states(net: FollowNet, path, lift_blob: str, noise_m: float, seed: int, batch: int = 16,
-                   history: str = "engine") -> EpisodeStates:
+                   history: str = "engine", noise_corr_s: float = 0.0) -> EpisodeStates:
     """The frozen network's GRU states over every frame of the episode at ``path`` (see the module
-    docstring); ``history``: one of :data:`HISTORY_SOURCES`; ``noise_m``, ``seed``: the noise on the
-    labelled lead positions the ``"labels"`` sampler reads."""
+    docstring); ``history``: one of :data:`HISTORY_SOURCES`; ``noise_m``, ``noise_corr_s``, ``seed``: the
+    noise on the labelled lead positions the ``"labels"`` sampler reads (as in training:
+    :func:`~fisheye_follow.model.train_data.noisy_lead_xy_odom`)."""
     if history not in HISTORY_SOURCES:
         raise FisheyeFollowError(f"history must be one of {', '.join(HISTORY_SOURCES)}, got {history!r}")
     meta = read_episode_meta(path)
@@ -123,7 +124,7 @@ def episode_states(net: FollowNet, path, lift_blob: str, noise_m: float, seed: i
         bev = encode_episode(net, path, keep_filter=make_keep_filter(lift_blob), batch=batch)
         sampler = make_sampler(m.sampler, m.n_history, m.sampler_sigma_m,
                                frames_back(m.fixed_interval_s, float(meta["dt_s"]), at_least=1))
-        lead_xy, dist = noisy_lead_xy_odom(v, noise_m, np.random.default_rng(seed))
+        lead_xy, dist = noisy_lead_xy_odom(v, noise_m, np.random.default_rng(seed), noise_corr_s, float(meta["dt_s"]))
         hist = np.array([h.frame_ids for h in sample_episode(sampler, lead_xy, dist)], np.int64)  # (T, N)
     frames = np.concatenate([hist, np.arange(n)[:, None]], 1)  # (T, N + 1)
     rel = torch.tensor(np.array([[relative_pose(tuple(v["odom_pose"][k]), tuple(v["odom_pose"][j])) for j in row]
@@ -141,7 +142,7 @@ def episode_states(net: FollowNet, path, lift_blob: str, noise_m: float, seed: i
 
 
 def cached_states(net: FollowNet, path, lift_blob: str, noise_m: float, seed: int, cache_dir,
-                  key: str, history: str = "engine") -> EpisodeStates:
+                  key: str, history: str = "engine", noise_corr_s: float = 0.0) -> EpisodeStates:
     """:func:`episode_states`, kept in ``cache_dir/<episode>.npz`` under ``key`` (the network and the
     settings that made them): a later fit with the same key reads them instead of encoding again."""
     f = Path(cache_dir) / f"{Path(path).stem}.npz"
@@ -150,7 +151,7 @@ def cached_states(net: FollowNet, path, lift_blob: str, noise_m: float, seed: in
             if str(z["key"]) == key:
                 return EpisodeStates(str(z["name"]), str(z["split"]), z["states"], z["labels"], z["history"],
                                      z["lead_visible"])
-    st = episode_states(net, path, lift_blob, noise_m, seed, history=history)
+    st = episode_states(net, path, lift_blob, noise_m, seed, history=history, noise_corr_s=noise_corr_s)
     f.parent.mkdir(parents=True, exist_ok=True)
     tmp = f.with_suffix(".tmp.npz")
     np.savez(tmp, key=key, **dataclasses.asdict(st))
@@ -215,17 +216,19 @@ def fit_pose_head(checkpoint, data_dirs, out_path, epochs: int = 30, seed: int =
     paths = [p for d in data_dirs for p in list_episodes(d)]
     if not paths:
         raise FisheyeFollowError(f"no episodes in {', '.join(map(str, data_dirs))}")
-    noise = float(ckpt["config"].get("train", {}).get("lead_position_noise_m", 0.2))
+    train_cfg = ckpt["config"].get("train", {})
+    noise = float(train_cfg.get("lead_position_noise_m", 0.2))
+    corr = float(train_cfg.get("lead_position_noise_corr_s", 0.0))
     digest = hashlib.sha256(Path(checkpoint).read_bytes()).hexdigest()[:16]
     eps = []
     for i, p in enumerate(tqdm(paths, desc="encode frames", unit="episode", disable=not progress)):
         ep_seed = seed * 100003 + i
         if cache_dir is None:
-            eps.append(episode_states(net, p, lift_blob, noise, ep_seed, history=history))
+            eps.append(episode_states(net, p, lift_blob, noise, ep_seed, history=history, noise_corr_s=corr))
         else:
             eps.append(cached_states(net, p, lift_blob, noise, ep_seed, cache_dir,
-                                     f"{digest}|{lift_blob}|{history}|{noise}|{ep_seed}|{Path(p).stat().st_size}",
-                                     history=history))
+                                     f"{digest}|{lift_blob}|{history}|{noise}|{corr}|{ep_seed}|{Path(p).stat().st_size}",
+                                     history=history, noise_corr_s=corr))
     train = [e for e in eps if e.split == "train"]
     test = [e for e in eps if e.split == "test"]
     if not train or not test:

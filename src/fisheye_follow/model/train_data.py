@@ -50,11 +50,20 @@ def lead_fraction(instance: np.ndarray, feature_size: tuple[int, int]) -> np.nda
     return cv2.resize(lead, tuple(feature_size), interpolation=cv2.INTER_AREA).astype(np.float32)
 
 
-def noisy_lead_xy_odom(vec: dict, noise_m: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-    """Lead positions in the odometry frame from the labels plus noise that grows with distance."""
+def noisy_lead_xy_odom(vec: dict, noise_m: float, rng: np.random.Generator, corr_s: float = 0.0,
+                       dt_s: float = 0.05) -> tuple[np.ndarray, np.ndarray]:
+    """Lead positions ``(T, 2)`` in the odometry frame from the labels plus noise that grows with distance
+    (std ``noise_m`` + 3 % of the range), and their range ``(T,)``. ``corr_s`` > 0: the noise is a
+    first-order autoregressive process with that correlation time over frames ``dt_s`` apart (the same std),
+    so it drifts as the network's own estimate does instead of jumping from frame to frame."""
     rel = vec["lead_pose_ego"][:, :2]
     dist = np.linalg.norm(rel, axis=1)
-    noisy = rel + rng.normal(0.0, 1.0, rel.shape) * (noise_m + 0.03 * dist)[:, None]
+    unit = rng.normal(0.0, 1.0, rel.shape)
+    if corr_s > 0:
+        a = float(np.exp(-dt_s / corr_s))
+        for k in range(1, len(unit)):
+            unit[k] = a * unit[k - 1] + np.sqrt(1.0 - a * a) * unit[k]
+    noisy = rel + unit * (noise_m + 0.03 * dist)[:, None]
     xy = np.stack([transform_points(tuple(p), q[None])[0] for p, q in zip(vec["odom_pose"], noisy)])
     return xy, np.linalg.norm(noisy, axis=1)
 
@@ -83,7 +92,8 @@ class ClipTrainingSet(Dataset):
             n = len(vec["t_s"])
             sampler = make_sampler(m.sampler, m.n_history, m.sampler_sigma_m,
                                    frames_back(m.fixed_interval_s, dt, at_least=1))
-            lead_xy, dist = noisy_lead_xy_odom(vec, cfg.train.lead_position_noise_m, rng)
+            lead_xy, dist = noisy_lead_xy_odom(vec, cfg.train.lead_position_noise_m, rng,
+                                               cfg.train.lead_position_noise_corr_s, dt)
             hist = [h.frame_ids for h in sample_episode(sampler, lead_xy, dist)]
             k_vel = frames_back(m.velocity_interval_s, dt)  # 0: the current frame itself
             k_extra = [frames_back(s, dt) for s in m.velocity_extra_s]
