@@ -73,6 +73,11 @@ class EpisodeStates:
 HISTORY_SOURCES = ("engine", "labels")
 
 
+def _check_history(history: str) -> None:
+    if history not in HISTORY_SOURCES:
+        raise FisheyeFollowError(f"history must be one of {', '.join(HISTORY_SOURCES)}, got {history!r}")
+
+
 @torch.no_grad()
 def engine_history(net: FollowNet, path, lift_blob: str) -> tuple[torch.Tensor, np.ndarray]:
     """The episode at ``path`` streamed through a :class:`~fisheye_follow.runtime.engine.StreamingEngine`
@@ -112,8 +117,7 @@ def episode_states(net: FollowNet, path, lift_blob: str, noise_m: float, seed: i
     docstring); ``history``: one of :data:`HISTORY_SOURCES`; ``noise_m``, ``noise_corr_s``, ``seed``: the
     noise on the labelled lead positions the ``"labels"`` sampler reads (as in training:
     :func:`~fisheye_follow.model.train_data.noisy_lead_xy_odom`)."""
-    if history not in HISTORY_SOURCES:
-        raise FisheyeFollowError(f"history must be one of {', '.join(HISTORY_SOURCES)}, got {history!r}")
+    _check_history(history)
     meta = read_episode_meta(path)
     with EpisodeReader(path) as r:
         v = r.vectors()
@@ -211,8 +215,7 @@ def fit_pose_head(checkpoint, data_dirs, out_path, epochs: int = 30, seed: int =
     net, ckpt = load_checkpoint(checkpoint)  # eval mode, float32 weights
     if lift_blob is None:
         lift_blob = checkpoint_supervisor(checkpoint).lift_blob
-    if history not in HISTORY_SOURCES:
-        raise FisheyeFollowError(f"history must be one of {', '.join(HISTORY_SOURCES)}, got {history!r}")
+    _check_history(history)
     paths = [p for d in data_dirs for p in list_episodes(d)]
     if not paths:
         raise FisheyeFollowError(f"no episodes in {', '.join(map(str, data_dirs))}")
@@ -226,9 +229,9 @@ def fit_pose_head(checkpoint, data_dirs, out_path, epochs: int = 30, seed: int =
         if cache_dir is None:
             eps.append(episode_states(net, p, lift_blob, noise, ep_seed, history=history, noise_corr_s=corr))
         else:
-            eps.append(cached_states(net, p, lift_blob, noise, ep_seed, cache_dir,
-                                     f"{digest}|{lift_blob}|{history}|{noise}|{corr}|{ep_seed}|{Path(p).stat().st_size}",
-                                     history=history, noise_corr_s=corr))
+            key = f"{digest}|{lift_blob}|{history}|{noise}|{corr}|{ep_seed}|{Path(p).stat().st_size}"
+            eps.append(cached_states(net, p, lift_blob, noise, ep_seed, cache_dir, key, history=history,
+                                     noise_corr_s=corr))
     train = [e for e in eps if e.split == "train"]
     test = [e for e in eps if e.split == "test"]
     if not train or not test:

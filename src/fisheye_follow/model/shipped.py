@@ -5,11 +5,12 @@ states, the history picked on the network's own estimates; every other weight is
 bit), released with ``configs/supervisor/engine_history.yaml`` (``pose_refit.yaml`` with the gap calibrated
 again for the new head). The file shipped in session 41, ``weights/follownet_pose1.pt``, is the fp16
 weights of ``runs/pose1``, the first refit of that head (the history picked on the noisy labels, as in
-training), released with ``pose_refit.yaml``. The file shipped in sessions 35-40, ``weights/follownet_vel8.pt``, is the fp16 weights
-of ``runs/vel8``, session 34's refit of the velocity head of full13 (``fisheye-follow fit-velocity-head``:
-the head reads the frames 0.1-0.8 s back besides the one 0.5 s back), released with
-``configs/supervisor/vel_head.yaml`` in session 35, ``trail_smooth.yaml`` in sessions 37-39 and
-``tracked_blob.yaml`` in session 40, the same weights bit for bit.
+training), released with ``pose_refit.yaml``. The file shipped in sessions 35-40,
+``weights/follownet_vel8.pt``, is the fp16 weights of ``runs/vel8``, session 34's refit of the velocity
+head of full13 (``fisheye-follow fit-velocity-head``: the head reads the frames 0.1-0.8 s back besides
+the one 0.5 s back), released with ``configs/supervisor/vel_head.yaml`` in session 35,
+``trail_smooth.yaml`` in sessions 37-39 and ``tracked_blob.yaml`` in session 40, the same weights bit
+for bit.
 
 How it was made, from nothing: ``docs/reproduce.md``. The networks shipped before it are kept in the
 repository: ``weights/follownet_cpu_v1.pt`` (sessions 5-15; stage 1 ``configs/cpu.yaml`` and stage 2
