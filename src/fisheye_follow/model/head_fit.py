@@ -7,11 +7,11 @@ head of a trained :class:`~fisheye_follow.model.network.FollowNet` and keep ever
 
 from __future__ import annotations
 
-import cv2
 import numpy as np
 import torch
 
 from ..data.episode_store import EpisodeReader
+from .image_input import network_input
 from .network import FollowNet
 
 
@@ -23,10 +23,7 @@ def encode_episode(net: FollowNet, path, keep_filter=None, batch: int = 16) -> t
     with EpisodeReader(path) as r:
         n = len(r.vectors()["t_s"])
         rgb = r.frames(list(range(n)), images=("rgb",))["rgb"]
-    w, h = net.cfg.image_size
-    imgs = np.stack([im if im.shape[:2] == (h, w) else cv2.resize(im, (w, h), interpolation=cv2.INTER_AREA)
-                     for im in rgb])
-    x = torch.from_numpy(imgs).permute(0, 3, 1, 2).float() / 255.0
+    x = network_input(np.stack(rgb), net.cfg.image_size)  # resized as the engine resizes them
     one_by_one = None if keep_filter is None else (lambda keep: torch.cat([keep_filter(k[None]) for k in keep]))
     return torch.cat([net.encode_frame(x[i:i + batch], keep_filter=one_by_one)["bev"] for i in range(0, n, batch)])
 
