@@ -1,6 +1,7 @@
 """The supervisor trace: one row per step beside the truth, and its printed table."""
 
 import json
+import math
 
 import pytest
 
@@ -24,6 +25,11 @@ def test_the_trace_command_writes_a_row_per_step_until_the_stop_and_prints_the_t
     for r in rows:
         assert r["net_gap_m"] == pytest.approx(straight_gap_m(r["net_x_m"], r["net_y_m"]))
         assert r["gap_m"] > 0 and r["mask_cells"] >= r["blob_cells"] >= 0
+        # the lead's true pose in the ego frame: straight ahead on brake_3.5's straight road, where the
+        # straight gap between the rear axles is the metric's gap along the path
+        assert r["lead_x_m"] > 5.0 and abs(r["lead_y_m"]) < 0.3 and abs(r["lead_yaw_rad"]) < 0.05
+        assert straight_gap_m(r["lead_x_m"], r["lead_y_m"]) == pytest.approx(r["gap_m"], abs=0.05)
+        assert -math.pi <= r["net_yaw_rad"] <= math.pi
     assert all(r["gap_used_m"] is not None for r in rows)  # the guard ran every step
     # the ego's actual acceleration (the UJ metric's input) integrates to its speed
     v, a = [r["ego_v_mps"] for r in rows], [r["ego_accel_mps2"] for r in rows]

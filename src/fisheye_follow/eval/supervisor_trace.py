@@ -12,6 +12,7 @@ import numpy as np
 
 from ..agents.e2e import E2EAgent
 from ..protocol import straight_gap_m
+from ..sim.odometry import relative_pose
 from .closed_loop import run_episode
 
 # (field, header, format) of the printed table; the JSON rows hold these and a few more
@@ -30,16 +31,21 @@ class _Until(Exception):
 def trace_episode(agent: E2EAgent, scenario: str, seed: int, until_s: float | None = None) -> list[dict]:
     """One row per step (``DT_S``) until the episode ends or ``until_s``: the truth (gap, speeds, the ego's
     actual acceleration and heading, e_lat), the network's outputs (mask cells, lead pose, speed and
-    gap, the last waypoint) and :meth:`~fisheye_follow.agents.e2e.E2EAgent.supervisor_state`."""
+    gap, the last waypoint) and :meth:`~fisheye_follow.agents.e2e.E2EAgent.supervisor_state`. The lead's
+    true pose in the ego frame (``lead_x_m``, ``lead_y_m``, ``lead_yaw_rad``: rear axle to rear axle, yaw
+    relative to the ego's) sits beside the network's (``net_x_m``, ``net_y_m``, ``net_yaw_rad``)."""
     rows: list[dict] = []
 
     def record(sim, obs, info):
         out = agent.last_output
-        x_m, y_m, _ = (float(v) for v in out.lead_pose) if out.lead_pose is not None else (math.nan,) * 3
+        x_m, y_m, yaw = (float(v) for v in out.lead_pose) if out.lead_pose is not None else (math.nan,) * 3
+        ego, lead = info.ego, info.lead
+        true_x, true_y, true_yaw = relative_pose((ego.x_m, ego.y_m, ego.yaw_rad), (lead.x_m, lead.y_m, lead.yaw_rad))
         rows.append({"t_s": info.t_s, "gap_m": info.gap_m, "ego_v_mps": info.ego.v_mps,
                      "ego_accel_mps2": info.ego.accel_mps2, "ego_yaw_rad": info.ego.yaw_rad,
                      "lead_v_mps": info.lead.v_mps, "e_lat_m": info.e_lat_m, "mask_cells": int(out.mask_cells),
-                     "net_x_m": x_m, "net_y_m": y_m, "net_gap_m": straight_gap_m(x_m, y_m),
+                     "lead_x_m": true_x, "lead_y_m": true_y, "lead_yaw_rad": true_yaw,
+                     "net_x_m": x_m, "net_y_m": y_m, "net_yaw_rad": yaw, "net_gap_m": straight_gap_m(x_m, y_m),
                      "net_speed_mps": float(out.lead_speed_mps) if out.lead_speed_mps is not None else math.nan,
                      "waypoint_end_m": None if out.waypoints is None else [float(v) for v in out.waypoints[-1]],
                      **agent.supervisor_state(), "interventions": dict(agent.interventions)})
