@@ -1,5 +1,7 @@
 """The e2e agent's safety supervisor: the camera-geometry range and when it brakes."""
 
+import math
+
 import numpy as np
 import pytest
 import torch
@@ -1077,6 +1079,57 @@ def test_a_lead_speed_rising_faster_than_the_limit_is_fed_forward_at_any_speed(t
     for k in range(1, 12):
         agent._guard(Command(0.0, 0.0), _at_gap(gap, 4.0 + 1.5 * 0.05 * k), v=v, t_s=0.05 * k)
     assert agent._lead_speed_lines(4.0 + 1.5 * 0.6, 0.6)[1] == pytest.approx(1.5)
+
+
+def test_a_smaller_rise_is_fed_forward_while_the_network_gap_opens(tiny_config):
+    from fisheye_follow.control.longitudinal import gap_policy_accel
+
+    plan, gap, v = 0.2, 6.0, 3.0
+
+    def blended(rate, lead_accel):
+        return plan + 0.75 * (gap_policy_accel(gap, v, v + rate, lead_accel)[0] - plan)
+
+    agent = _agent(tiny_config, policy_blend=0.75, lead_rise_ff_mps2=0.7, lead_rise_ff_opening_mps2=0.4,
+                   lead_rise_ff_opening_rate_mps=0.2)
+    # a lead speeding up pulls away: its rise counts from 0.4 once the gap opens faster than 0.2 m/s
+    assert agent._blend_policy(plan, gap, v + 0.5, v, 0.5, 0.5) == pytest.approx(blended(0.5, 0.5))
+    assert blended(0.5, 0.5) == pytest.approx(blended(0.5, 0.0) + 0.75 * 0.8 * 0.5)  # the law feeds 0.8 of it
+    # the same rise while the gap holds is the speed's scatter; from 0.7 on it counts as before
+    assert agent._blend_policy(plan, gap, v + 0.1, v, 0.1, 0.5) == pytest.approx(blended(0.1, 0.0))
+    assert agent._blend_policy(plan, gap, v + 0.1, v, 0.1, 1.0) == pytest.approx(blended(0.1, 1.0))
+    assert agent._blend_policy(plan, gap, v, v, None, 0.5) == pytest.approx(
+        plan + 0.75 * (gap_policy_accel(gap, v, v, 0.0)[0] - plan))  # the gap's rate not known yet: no
+    # on its own (lead_rise_ff_mps2 off) it feeds forward only while the gap opens
+    alone = _agent(tiny_config, policy_blend=0.75, lead_rise_ff_opening_mps2=0.4, lead_rise_ff_opening_rate_mps=0.2)
+    assert alone._blend_policy(plan, gap, v + 0.5, v, 0.5, 0.5) == pytest.approx(blended(0.5, 0.5))
+    assert alone._blend_policy(plan, gap, v + 0.1, v, 0.1, 1.0) == pytest.approx(blended(0.1, 0.0))
+    # and its line is fitted for it alone
+    alone._guard(Command(0.0, 0.0), _at_gap(gap, 3.0), v=v, t_s=0.0)
+    for k in range(1, 12):
+        alone._guard(Command(0.0, 0.0), _at_gap(gap, 3.0 + 0.5 * 0.05 * k), v=v, t_s=0.05 * k)
+    assert alone._lead_speed_lines(3.0 + 0.5 * 0.6, 0.6)[1] == pytest.approx(0.5)
+
+
+def test_with_the_lead_turned_far_from_the_car_the_blend_takes_the_network_s_speed(tiny_config):
+    from fisheye_follow.protocol import EGO_CAR, LEAD_CAR
+
+    v, lead_v = 4.0, 3.0  # the network's speed: the lead 1 m/s slower; its gap reads opening at 0.5 m/s
+
+    def last_command(agent, yaw_deg):
+        agent._ground_x = None
+        for k in range(12):
+            x = 7.0 + 0.5 * 0.05 * k + LEAD_CAR.rear_overhang_m + EGO_CAR.front_bumper_x_m
+            out = EngineOutput(np.zeros((10, 2)), np.array([x, 0.0, math.radians(yaw_deg)]), lead_v, 1)
+            a = agent._guard(Command(0.0, 0.0), out, v=v, t_s=0.05 * k).accel_mps2
+        assert agent._net_gap_rate == pytest.approx(0.5)
+        return a
+
+    rule = dict(policy_blend=0.75, turn_net_speed_yaw_deg=15.0)
+    off = last_command(_agent(tiny_config, policy_blend=0.75), 30.0)
+    assert last_command(_agent(tiny_config, **rule), 10.0) == pytest.approx(off)  # not turned that far
+    # turned: the lead's speed is the network's 3.0 m/s, not 4.0 + 0.5: the law's speed term 0.9 x 1.5 lower
+    assert last_command(_agent(tiny_config, **rule), 30.0) == pytest.approx(off - 0.75 * 0.9 * 1.5, abs=1e-6)
+    assert last_command(_agent(tiny_config, **rule), -30.0) == pytest.approx(off - 0.75 * 0.9 * 1.5, abs=1e-6)
 
 
 def test_a_lead_speed_falling_faster_than_the_limit_is_fed_forward_too(tiny_config):

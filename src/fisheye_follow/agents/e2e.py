@@ -175,6 +175,19 @@ class SupervisorConfig:
     # was +1.1 m/s^2 a second after the lead's start and the gap grew 2.3 m beyond d* (accel_10_20 seed 1,
     # session 29); in cruise the line's slope scatters by 0.23 m/s^2 and passed 0.7 in 61 of 5,217 steps
     # (route seed 0). 0: off
+    lead_rise_ff_opening_mps2: float = 0.0  # >0: while the network's gap also opens faster than
+    # lead_rise_ff_opening_rate_mps (its line over range_rate_window_s), a rise faster than this (below
+    # lead_rise_ff_mps2) is fed forward already: a lead that speeds up pulls away, a scatter of its speed
+    # does not. At 0.4 for every rise accel_10_20's max e_long fell from 1.50 to 1.27 m, but the route's
+    # rose from 1.60 to 2.12 with 18 jerk events for 12 (seeds 0-2, session 43). 0: off
+    lead_rise_ff_opening_rate_mps: float = 0.3
+    turn_net_speed_yaw_deg: float = 0.0  # >0: while the network reads the lead turned more than this from the
+    # car's heading, the policy blend takes the lead's speed as the network's own (averaged over
+    # estimate_window_s) instead of the ego's plus the rate of the network's gap. As the lead came out of a
+    # right-angle turn the network read its range 1.0-1.6 m long (its yaw stuck near 48 degrees for a true 66
+    # and falling), the gap used held at 5.5-5.8 m while the true one shrank at 0.6 m/s (80-81.5 s), and the
+    # car came 1.74 m inside d*; the network's speed of the lead meanwhile read 3.3-3.9 m/s for 3.5 (route
+    # seed 0, session 43). 0: off
     lead_fall_ff_mps2: float = 0.0  # >0 (with policy_blend on): the same for a network lead speed falling on
     # that line faster than this: fed forward to the gap law as the lead's (negative) acceleration. Behind
     # the route's leads slowing at 1.2 m/s^2 into a stop the command was -0.2 m/s^2 for a second after the
@@ -577,7 +590,8 @@ class E2EAgent:
     def supervisor_state(self) -> dict:
         """What the supervisor held after the last step (for traces): the mask's largest blob (cells, and
         its ``(row, col)`` that meets the road nearest), the gap it used and the geometric one (m, None
-        where there was none this step), the geometric range's rate (m/s, negative: closing), the mask's
+        where there was none this step), the geometric range's rate and the network gap's (m/s, negative:
+        closing; None while not known), the mask's
         growth (1/s, with ``lead_loom_per_s``), the slopes of the network's lead speed on its two lines
         (``lead_brake_window_s`` and ``lead_slowing_window_s``, m/s^2; None where not fitted), its two
         latches, the command its rules asked before the comfort limits and the command it gave."""
@@ -588,6 +602,7 @@ class E2EAgent:
         return {"blob_cells": 0 if blob is None else int(blob.sum()),
                 "blob_cell": None if cell is None else [int(c) for c in cell],
                 "gap_used_m": self.last_gap_m, "geometric_gap_m": geo, "range_rate_mps": self._range_rate,
+                "net_gap_rate_mps": self._net_gap_rate,
                 "mask_growth_per_s": self._mask_growth,
                 "lead_line_short_mps2": self._lead_lines[0], "lead_line_long_mps2": self._lead_lines[1],
                 "asked_mps2": self._asked_mps2,
@@ -804,7 +819,10 @@ class E2EAgent:
         starting = self.sup.lead_start_mps2 > 0 and slow_a is not None and slow_a > self.sup.lead_start_mps2
         if self.sup.lead_surge_mps2 > 0 and self._surges(out, t_s, slow_a):
             self._surging = True  # (until _comfort sees the command back on the one asked)
-        plan = a = self._blend_policy(cmd.accel_mps2, gap_mean, lead_mean, v, net_gap_rate, slow_a) + \
+        turning = self.sup.turn_net_speed_yaw_deg > 0 and abs(float(out.lead_pose[2])) > math.radians(
+            self.sup.turn_net_speed_yaw_deg)
+        blend_rate = None if turning else net_gap_rate  # (None: the blend takes the network's speed)
+        plan = a = self._blend_policy(cmd.accel_mps2, gap_mean, lead_mean, v, blend_rate, slow_a) + \
             self._gap_integral(gap_mean, v)
         a = min(a, self._stop_behind(gap, lead_v, lead_mean, v, t_s, steady, lead_a, slow_a))
         room = max(gap - 0.5, 0.1)  # braking distance left, with half a metre to spare
@@ -859,7 +877,8 @@ class E2EAgent:
         alone while the rate is not known yet; the faster of the two below ``pull_away_below_mps`` once the
         standstill hold has held the car; then also ``pull_away_blend`` and ``pull_away_lead_accel``, with
         ``lead_rise_mps2`` the slope of the network's lead speed over ``lead_slowing_window_s``, which
-        ``lead_rise_ff_mps2`` feeds forward at any speed, and a fall beyond ``lead_fall_ff_mps2`` too)."""
+        ``lead_rise_ff_mps2`` feeds forward at any speed (beyond ``lead_rise_ff_opening_mps2`` already while
+        the gap opens), and a fall beyond ``lead_fall_ff_mps2`` too)."""
         if self.sup.policy_blend <= 0:
             return plan_mps2
         # the lead's speed as the ego's plus the rate of the network's gap: the network's own lead speed
@@ -875,6 +894,9 @@ class E2EAgent:
             if self.sup.pull_away_lead_accel and lead_rise_mps2 is not None:
                 lead_accel = fade * max(lead_rise_mps2, 0.0)
         rise_ff = self.sup.lead_rise_ff_mps2
+        opening = self.sup.lead_rise_ff_opening_mps2
+        if opening > 0 and net_gap_rate is not None and net_gap_rate > self.sup.lead_rise_ff_opening_rate_mps:
+            rise_ff = opening if rise_ff <= 0 else min(rise_ff, opening)
         if rise_ff > 0 and lead_rise_mps2 is not None and lead_rise_mps2 > rise_ff:
             lead_accel = max(lead_accel, lead_rise_mps2)
         fall_ff = self.sup.lead_fall_ff_mps2
@@ -981,7 +1003,8 @@ class E2EAgent:
         if self.sup.lead_brake_mps2 > 0:
             self._lead_speeds, lead_a = _windowed_rate(self._lead_speeds, t_s, lead_v, self.sup.lead_brake_window_s)
         if (self.sup.lead_slowing_mps2 > 0 or self.sup.pull_away_lead_accel or self.sup.lead_start_mps2 > 0
-                or self.sup.lead_rise_ff_mps2 > 0 or self.sup.lead_fall_ff_mps2 > 0):
+                or self.sup.lead_rise_ff_mps2 > 0 or self.sup.lead_rise_ff_opening_mps2 > 0
+                or self.sup.lead_fall_ff_mps2 > 0):
             self._lead_speeds_slow, slow_a = _windowed_rate(self._lead_speeds_slow, t_s, lead_v,
                                                             self.sup.lead_slowing_window_s)
         return lead_a, slow_a
