@@ -1110,12 +1110,12 @@ def test_a_smaller_rise_is_fed_forward_while_the_network_gap_opens(tiny_config):
     assert alone._lead_speed_lines(3.0 + 0.5 * 0.6, 0.6)[1] == pytest.approx(0.5)
 
 
-def test_with_the_lead_turned_far_from_the_car_the_blend_takes_the_network_s_speed(tiny_config):
+def test_with_the_lead_turned_far_from_the_car_the_blend_takes_the_slower_speed_reading(tiny_config):
     from fisheye_follow.protocol import EGO_CAR, LEAD_CAR
 
-    v, lead_v = 4.0, 3.0  # the network's speed: the lead 1 m/s slower; its gap reads opening at 0.5 m/s
+    v = 4.0  # the network's gap reads opening at 0.5 m/s: the lead at 4.5 m/s by the gap's rate
 
-    def last_command(agent, yaw_deg):
+    def last_command(agent, yaw_deg, lead_v=3.0):
         agent._ground_x = None
         for k in range(12):
             x = 7.0 + 0.5 * 0.05 * k + LEAD_CAR.rear_overhang_m + EGO_CAR.front_bumper_x_m
@@ -1127,9 +1127,12 @@ def test_with_the_lead_turned_far_from_the_car_the_blend_takes_the_network_s_spe
     rule = dict(policy_blend=0.75, turn_net_speed_yaw_deg=15.0)
     off = last_command(_agent(tiny_config, policy_blend=0.75), 30.0)
     assert last_command(_agent(tiny_config, **rule), 10.0) == pytest.approx(off)  # not turned that far
-    # turned: the lead's speed is the network's 3.0 m/s, not 4.0 + 0.5: the law's speed term 0.9 x 1.5 lower
+    # turned: the lead's speed is the network's slower 3.0 m/s, not 4.0 + 0.5: the law's speed term 0.9 x 1.5 lower
     assert last_command(_agent(tiny_config, **rule), 30.0) == pytest.approx(off - 0.75 * 0.9 * 1.5, abs=1e-6)
     assert last_command(_agent(tiny_config, **rule), -30.0) == pytest.approx(off - 0.75 * 0.9 * 1.5, abs=1e-6)
+    # a network speed faster than the gap's rate says is left out: the turned lead's speed reads fast
+    fast_off = last_command(_agent(tiny_config, policy_blend=0.75), 30.0, lead_v=5.0)
+    assert last_command(_agent(tiny_config, **rule), 30.0, lead_v=5.0) == pytest.approx(fast_off)
 
 
 def test_a_lead_speed_falling_faster_than_the_limit_is_fed_forward_too(tiny_config):

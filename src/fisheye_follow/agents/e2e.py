@@ -182,12 +182,14 @@ class SupervisorConfig:
     # rose from 1.60 to 2.12 with 18 jerk events for 12 (seeds 0-2, session 43). 0: off
     lead_rise_ff_opening_rate_mps: float = 0.3
     turn_net_speed_yaw_deg: float = 0.0  # >0: while the network reads the lead turned more than this from the
-    # car's heading, the policy blend takes the lead's speed as the network's own (averaged over
-    # estimate_window_s) instead of the ego's plus the rate of the network's gap. As the lead came out of a
+    # car's heading, the policy blend takes the lead's speed as the slower of the ego's plus the rate of the
+    # network's gap and the network's own (averaged over estimate_window_s). As the lead came out of a
     # right-angle turn the network read its range 1.0-1.6 m long (its yaw stuck near 48 degrees for a true 66
     # and falling), the gap used held at 5.5-5.8 m while the true one shrank at 0.6 m/s (80-81.5 s), and the
     # car came 1.74 m inside d*; the network's speed of the lead meanwhile read 3.3-3.9 m/s for 3.5 (route
-    # seed 0, session 43). 0: off
+    # seed 0, session 43). The network's speed alone took that out, but in the U-turn it read the turning lead
+    # 0.3 m/s fast where the gap's rate was right, and the car closed in (avg e_long 0.50 m against 0.31,
+    # seeds 0-2; the roundabout 0.27 against 0.22). 0: off
     lead_fall_ff_mps2: float = 0.0  # >0 (with policy_blend on): the same for a network lead speed falling on
     # that line faster than this: fed forward to the gap law as the lead's (negative) acceleration. Behind
     # the route's leads slowing at 1.2 m/s^2 into a stop the command was -0.2 m/s^2 for a second after the
@@ -821,8 +823,7 @@ class E2EAgent:
             self._surging = True  # (until _comfort sees the command back on the one asked)
         turning = self.sup.turn_net_speed_yaw_deg > 0 and abs(float(out.lead_pose[2])) > math.radians(
             self.sup.turn_net_speed_yaw_deg)
-        blend_rate = None if turning else net_gap_rate  # (None: the blend takes the network's speed)
-        plan = a = self._blend_policy(cmd.accel_mps2, gap_mean, lead_mean, v, blend_rate, slow_a) + \
+        plan = a = self._blend_policy(cmd.accel_mps2, gap_mean, lead_mean, v, net_gap_rate, slow_a, turning) + \
             self._gap_integral(gap_mean, v)
         a = min(a, self._stop_behind(gap, lead_v, lead_mean, v, t_s, steady, lead_a, slow_a))
         room = max(gap - 0.5, 0.1)  # braking distance left, with half a metre to spare
@@ -870,7 +871,7 @@ class E2EAgent:
         return Command(accel_mps2=a, steer_rad=cmd.steer_rad)
 
     def _blend_policy(self, plan_mps2: float, gap_mean_m: float, lead_mean_mps: float, v: float,
-                      net_gap_rate: float | None, lead_rise_mps2: float | None = None) -> float:
+                      net_gap_rate: float | None, lead_rise_mps2: float | None = None, turning: bool = False) -> float:
         """The plan's acceleration with ``policy_blend`` of it replaced by the gap law's, on the gap used
         averaged over ``estimate_window_s`` and the lead's speed taken as the ego's plus the rate of the
         network's gap, mixed with ``blend_net_speed_share`` of the averaged network lead speed (that speed
@@ -878,13 +879,16 @@ class E2EAgent:
         standstill hold has held the car; then also ``pull_away_blend`` and ``pull_away_lead_accel``, with
         ``lead_rise_mps2`` the slope of the network's lead speed over ``lead_slowing_window_s``, which
         ``lead_rise_ff_mps2`` feeds forward at any speed (beyond ``lead_rise_ff_opening_mps2`` already while
-        the gap opens), and a fall beyond ``lead_fall_ff_mps2`` too)."""
+        the gap opens), and a fall beyond ``lead_fall_ff_mps2`` too). ``turning``: the lead is turned beyond
+        ``turn_net_speed_yaw_deg``, and its speed is the slower of that and the network's averaged one."""
         if self.sup.policy_blend <= 0:
             return plan_mps2
         # the lead's speed as the ego's plus the rate of the network's gap: the network's own lead speed
         # lagged 2 s behind a lead that sped up out of a right-angle turn (3.8 m/s for 5.5)
         w = self.sup.blend_net_speed_share
         lead_speed = lead_mean_mps if net_gap_rate is None else (1.0 - w) * (v + net_gap_rate) + w * lead_mean_mps
+        if turning:  # (turn_net_speed_yaw_deg) the lead turned far from the car's heading: the slower reading
+            lead_speed = min(lead_speed, lead_mean_mps)
         share, lead_accel = self.sup.policy_blend, 0.0
         if self._held and v < self.sup.pull_away_below_mps:
             lead_speed = max(lead_speed, lead_mean_mps)
