@@ -189,7 +189,10 @@ class SupervisorConfig:
     # car came 1.74 m inside d*; the network's speed of the lead meanwhile read 3.3-3.9 m/s for 3.5 (route
     # seed 0, session 43). The network's speed alone took that out, but in the U-turn it read the turning lead
     # 0.3 m/s fast where the gap's rate was right, and the car closed in (avg e_long 0.50 m against 0.31,
-    # seeds 0-2; the roundabout 0.27 against 0.22). 0: off
+    # seeds 0-2; the roundabout 0.27 against 0.22). The slower of the two: the route's max 1.51 m against 1.60
+    # (seed 0 1.50 against 1.88), the U-turn as without, the roundabout 0.30 / 0.81 m against 0.22 / 0.68.
+    # Measured, not shipped (configs/supervisor/turn_speed.yaml; BENCHMARKS.md, "The lead's speed in a
+    # turn"). 0: off
     lead_fall_ff_mps2: float = 0.0  # >0 (with policy_blend on): the same for a network lead speed falling on
     # that line faster than this: fed forward to the gap law as the lead's (negative) acceleration. Behind
     # the route's leads slowing at 1.2 m/s^2 into a stop the command was -0.2 m/s^2 for a second after the
