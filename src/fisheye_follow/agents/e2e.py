@@ -36,7 +36,9 @@ stopped behind with ``lead_stop_margin_m`` to spare, as the expert does (braking
 standing lead (``standstill_hold_gap_m``) pulls away on the gap law alone (``pull_away_blend``), with the
 rise of the network's lead speed fed forward (``pull_away_lead_accel``), once that rise or the lead's
 averaged speed says the lead has started (``lead_start_mps2``). With ``lead_rise_ff_mps2`` that rise is
-fed forward at any speed once it is clearly more than noise; with ``lead_hard_brake_mps2`` a lead whose
+fed forward at any speed once it is clearly more than noise (with ``lead_rise_ff_opening_mps2`` a smaller
+rise while the network's gap opens); with ``turn_net_speed_yaw_deg`` the lead's speed of a lead turned far
+from the car's heading is the slower of the two readings; with ``lead_hard_brake_mps2`` a lead whose
 speed falls hard is braked for without the hold; with ``speed_warmup`` the lead is taken as fast as the
 car until the velocity head compares frames its whole interval apart (the first half second).
 
@@ -179,14 +181,16 @@ class SupervisorConfig:
     # lead_rise_ff_opening_rate_mps (its line over range_rate_window_s), a rise faster than this (below
     # lead_rise_ff_mps2) is fed forward already: a lead that speeds up pulls away, a scatter of its speed
     # does not. At 0.4 for every rise accel_10_20's max e_long fell from 1.50 to 1.27 m, but the route's
-    # rose from 1.60 to 2.12 with 18 jerk events for 12 (seeds 0-2, session 43). 0: off
+    # rose from 1.60 to 2.12 with 18 jerk events for 12 (seeds 0-2, session 43). At 0.4 while the gap opens
+    # faster than 0.2 m/s: 1.34 m, the route's 1.75 (seed 2 2.23 against 1.50). Measured, not shipped
+    # (BENCHMARKS.md, "The lead's speed in a turn"). 0: off
     lead_rise_ff_opening_rate_mps: float = 0.3
     turn_net_speed_yaw_deg: float = 0.0  # >0: while the network reads the lead turned more than this from the
     # car's heading, the policy blend takes the lead's speed as the slower of the ego's plus the rate of the
     # network's gap and the network's own (averaged over estimate_window_s). As the lead came out of a
-    # right-angle turn the network read its range 1.0-1.6 m long (its yaw stuck near 48 degrees for a true 66
-    # and falling), the gap used held at 5.5-5.8 m while the true one shrank at 0.6 m/s (80-81.5 s), and the
-    # car came 1.74 m inside d*; the network's speed of the lead meanwhile read 3.3-3.9 m/s for 3.5 (route
+    # right-angle turn the network read its range 0.7-1.6 m long (its yaw stopped near 48 degrees for a true
+    # 66, then lagged it), the gap used grew from 5.4 to 6.2 m while the true one shrank from 5.5 to 4.8 m
+    # (80.5-81.75 s), and the car came 1.74 m inside d*; the network's speed of the lead read 3.3-3.9 m/s for 3.5 (route
     # seed 0, session 43). The network's speed alone took that out, but in the U-turn it read the turning lead
     # 0.3 m/s fast where the gap's rate was right, and the car closed in (avg e_long 0.50 m against 0.31,
     # seeds 0-2; the roundabout 0.27 against 0.22). The slower of the two: the route's max 1.51 m against 1.60
