@@ -28,9 +28,8 @@ def main() -> None:
     args = ap.parse_args()
     from fisheye_follow.data.episode_store import EpisodeReader, list_episodes, read_episode_meta
     from fisheye_follow.model.config import Config, frames_back
-    from fisheye_follow.model.train_data import noisy_lead_xy_odom
+    from fisheye_follow.model.train_data import lead_xy_odom, noisy_lead_xy_odom
     from fisheye_follow.sampling import make_sampler, sample_episode
-    from fisheye_follow.sim.odometry import transform_points
 
     m = Config().model
     paths = [p for p in list_episodes(args.data) if read_episode_meta(p)["split"] == "test"][:args.episodes]
@@ -48,7 +47,7 @@ def main() -> None:
                                    frames_back(m.fixed_interval_s, dt, at_least=1))
             if corr is None:  # the labels themselves (the noise's 3 % of the range left out too)
                 rel = v["lead_pose_ego"][:, :2]
-                xy = np.stack([transform_points(tuple(o), q[None])[0] for o, q in zip(v["odom_pose"], rel)])
+                xy = lead_xy_odom(v["odom_pose"], rel)
                 dist = np.linalg.norm(rel, axis=1)
             else:
                 xy, dist = noisy_lead_xy_odom(v, args.noise_m, np.random.default_rng(i), corr, dt)

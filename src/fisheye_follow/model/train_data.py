@@ -50,6 +50,12 @@ def lead_fraction(instance: np.ndarray, feature_size: tuple[int, int]) -> np.nda
     return cv2.resize(lead, tuple(feature_size), interpolation=cv2.INTER_AREA).astype(np.float32)
 
 
+def lead_xy_odom(odom_pose: np.ndarray, rel_xy: np.ndarray) -> np.ndarray:
+    """Lead positions ``(T, 2)`` in the odometry frame from ego-frame positions ``rel_xy`` ``(T, 2)`` and the
+    ego's odometry poses ``(T, 3)``."""
+    return np.stack([transform_points(tuple(p), q[None])[0] for p, q in zip(odom_pose, rel_xy)])
+
+
 def noisy_lead_xy_odom(vec: dict, noise_m: float, rng: np.random.Generator, corr_s: float = 0.0,
                        dt_s: float = 0.05) -> tuple[np.ndarray, np.ndarray]:
     """Lead positions ``(T, 2)`` in the odometry frame from the labels plus noise that grows with distance
@@ -64,8 +70,7 @@ def noisy_lead_xy_odom(vec: dict, noise_m: float, rng: np.random.Generator, corr
         for k in range(1, len(unit)):
             unit[k] = a * unit[k - 1] + np.sqrt(1.0 - a * a) * unit[k]
     noisy = rel + unit * (noise_m + 0.03 * dist)[:, None]
-    xy = np.stack([transform_points(tuple(p), q[None])[0] for p, q in zip(vec["odom_pose"], noisy)])
-    return xy, np.linalg.norm(noisy, axis=1)
+    return lead_xy_odom(vec["odom_pose"], noisy), np.linalg.norm(noisy, axis=1)
 
 
 class ClipTrainingSet(Dataset):
